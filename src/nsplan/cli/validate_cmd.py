@@ -1,0 +1,81 @@
+"""``nsplan validate``: judge a plan, optionally also with VAL."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any, TextIO
+
+from nsplan.model import read_plan, validate
+from nsplan.model.val import find_val, run_val
+from nsplan.pddl import load_task, read_text
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``validate`` command."""
+    p = subparsers.add_parser(
+        "validate",
+        help="validate a plan against a domain and problem",
+        description=(
+            "Simulate PLAN from the initial state of PROBLEM. Prints the verdict, or the first "
+            "failing step and exactly which preconditions were false, or the unmet goals. "
+            "Exit code: 0 valid, 1 invalid, 2 unusable input."
+        ),
+        epilog=(
+            "examples:\n"
+            "  nsplan validate domain.pddl p01.pddl p01.plan\n"
+            "  nsplan validate domain.pddl p01.pddl p01.plan --json\n"
+            "  nsplan validate domain.pddl p01.pddl p01.plan --val   # also run VAL (Validate)"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("domain", help="domain PDDL file")
+    p.add_argument("problem", help="problem PDDL file")
+    p.add_argument("plan", help="IPC plan file: one '(action arg ...)' per line")
+    p.add_argument("--json", action="store_true", help="print a machine-readable verdict")
+    p.add_argument(
+        "--val",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="also run VAL: PATH, else $VAL, else 'Validate' on PATH; "
+        "the plan counts as valid only if both validators accept it",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Validate and print; return 0 if valid, 1 if not."""
+    task = load_task(args.domain, args.problem)
+    plan = read_plan(args.plan)
+    report = validate(task, plan)
+    verdict: dict[str, Any] = {"nsplan": report.to_json()}
+    valid = report.valid
+    if args.val is not None:
+        binary = find_val(args.val or None)
+        val = run_val(binary, read_text(args.domain), read_text(args.problem), read_text(args.plan))
+        verdict["val"] = {
+            "valid": val.valid,
+            "returncode": val.returncode,
+            "binary": val.binary,
+            "output_tail": val.output_tail,
+        }
+        verdict["agree"] = val.valid == report.valid
+        valid = valid and val.valid
+    verdict["valid"] = valid
+    if args.json:
+        print(json.dumps(verdict, indent=2, sort_keys=True), file=out)
+    else:
+        print(report.describe(), file=out)
+        if args.val is not None:
+            v = verdict["val"]
+            print(
+                f"VAL ({v['binary']}): {'plan valid' if v['valid'] else 'plan invalid'}"
+                f" (exit {v['returncode']})",
+                file=out,
+            )
+            if not verdict["agree"]:
+                print("warning: nsplan and VAL disagree", file=err)
+                print(v["output_tail"], file=err)
+    return 0 if valid else 1

@@ -1,0 +1,36 @@
+"""The grounded planning model: atoms, states, actions, tasks, plans and validation."""
+
+from nsplan.model.actions import ConditionalEffect, GroundAction
+from nsplan.model.atoms import Atom, Literal, State, atom, atom_str, holds_all
+from nsplan.model.grounding import SuccessorGenerator
+from nsplan.model.plan import Plan, PlanStep, format_plan, parse_plan, read_plan, write_plan
+from nsplan.model.schema import ActionSchema, AtomTemplate, EffectTemplate, Parameter
+from nsplan.model.task import Task
+from nsplan.model.validate import FailureKind, StepFailure, ValidationReport, validate
+
+__all__ = [
+    "ActionSchema",
+    "Atom",
+    "AtomTemplate",
+    "ConditionalEffect",
+    "EffectTemplate",
+    "FailureKind",
+    "GroundAction",
+    "Literal",
+    "Parameter",
+    "Plan",
+    "PlanStep",
+    "State",
+    "StepFailure",
+    "SuccessorGenerator",
+    "Task",
+    "ValidationReport",
+    "atom",
+    "atom_str",
+    "format_plan",
+    "holds_all",
+    "parse_plan",
+    "read_plan",
+    "validate",
+    "write_plan",
+]

@@ -1,0 +1,157 @@
+"""Full grounding with static pruning and relaxed reachability, and a successor generator.
+
+Planners that enumerate successors need every ground action; checking a given plan does not
+(``Task.ground`` grounds one action). Grounding enumerates parameter bindings depth-first and
+tests each static precondition as soon as its variables are bound, then keeps only actions
+whose positive preconditions are reachable in the delete relaxation from the initial state.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
+
+from nsplan.model.actions import GroundAction
+from nsplan.model.atoms import Atom, State
+from nsplan.model.schema import ActionSchema, AtomTemplate
+
+if TYPE_CHECKING:
+    from nsplan.model.task import Task
+
+
+def ground_reachable(task: Task) -> tuple[GroundAction, ...]:
+    """Ground every action of ``task`` that is reachable in the delete relaxation."""
+    candidates: list[GroundAction] = []
+    for name in sorted(task.schemas):
+        candidates.extend(_ground_schema(task, task.schemas[name]))
+    return _relaxed_reachable(task.init, candidates)
+
+
+def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
+    static = task.static_predicates
+    facts = task.static_facts
+    params = schema.params
+    names = [p.name for p in params]
+    depth_of = {n: i for i, n in enumerate(names)}
+
+    def ready_at(terms: tuple[str, ...]) -> int:
+        return max((depth_of[t] for t in terms if t[0] == "?"), default=-1)
+
+    # Checks scheduled at the depth where their last variable gets bound.
+    checks: list[list[tuple[str, object]]] = [[] for _ in range(len(params) + 1)]
+    for tpl in schema.pre_pos:
+        if tpl.predicate in static:
+            checks[ready_at(tpl.terms) + 1].append(("pos", tpl))
+    for tpl in schema.pre_neg:
+        if tpl.predicate in static:
+            checks[ready_at(tpl.terms) + 1].append(("neg", tpl))
+    for pair in schema.equal:
+        checks[ready_at(pair) + 1].append(("eq", pair))
+    for pair in schema.distinct:
+        checks[ready_at(pair) + 1].append(("ne", pair))
+    domains = [
+        sorted({o for t in p.types for o in task.objects_of_type.get(t, ())}) for p in params
+    ]
+    binding: dict[str, str] = {}
+
+    def passes(level: int) -> bool:
+        for kind, item in checks[level]:
+            if kind == "pos":
+                if not isinstance(item, AtomTemplate) or item.ground(binding) not in facts:
+                    return False
+            elif kind == "neg":
+                if isinstance(item, AtomTemplate) and item.ground(binding) in facts:
+                    return False
+            else:
+                left, right = item  # type: ignore[misc]
+                lv = binding[left] if left[0] == "?" else left
+                rv = binding[right] if right[0] == "?" else right
+                if (lv == rv) != (kind == "eq"):
+                    return False
+        return True
+
+    def extend(i: int) -> Iterator[GroundAction]:
+        if i == len(params):
+            yield schema.instantiate(binding, task.objects_of_type)
+            return
+        for obj in domains[i]:
+            binding[names[i]] = obj
+            if passes(i + 1):
+                yield from extend(i + 1)
+        binding.pop(names[i], None)
+
+    if passes(0):
+        yield from extend(0)
+
+
+def _relaxed_reachable(init: State, actions: list[GroundAction]) -> tuple[GroundAction, ...]:
+    """Keep the actions whose positive preconditions become true ignoring deletes."""
+    waiting: dict[Atom, list[int]] = {}
+    missing = [0] * len(actions)
+    ready: list[int] = []
+    for i, a in enumerate(actions):
+        need = [p for p in a.pre_pos if p not in init]
+        missing[i] = len(need)
+        if not need:
+            ready.append(i)
+        for p in need:
+            waiting.setdefault(p, []).append(i)
+    reached: set[Atom] = set(init)
+    keep = [False] * len(actions)
+    while ready:
+        i = ready.pop()
+        if keep[i]:
+            continue
+        keep[i] = True
+        a = actions[i]
+        new = set(a.add)
+        for eff in a.conditional:  # over-approximate: any conditional add may happen
+            new |= eff.add
+        for atom in new - reached:
+            reached.add(atom)
+            for j in waiting.pop(atom, ()):
+                missing[j] -= 1
+                if missing[j] == 0:
+                    ready.append(j)
+    return tuple(a for i, a in enumerate(actions) if keep[i])
+
+
+class SuccessorGenerator:
+    """Find the applicable actions of a state quickly, in a fixed (grounding) order.
+
+    Each action is filed under one of its positive preconditions, chosen as the one fewest
+    actions share, so a state only wakes the actions one of its atoms triggers. Results are
+    sorted by grounding index so that search is reproducible whatever the hash seed.
+    """
+
+    __slots__ = ("actions", "_by_trigger", "_always")
+
+    def __init__(self, actions: tuple[GroundAction, ...]) -> None:
+        self.actions = actions
+        freq = Counter(p for a in actions for p in a.pre_pos)
+        by_trigger: dict[Atom, list[tuple[int, GroundAction]]] = {}
+        always: list[tuple[int, GroundAction]] = []
+        for i, a in enumerate(actions):
+            if a.pre_pos:
+                trigger = min(a.pre_pos, key=lambda p: (freq[p], p))
+                by_trigger.setdefault(trigger, []).append((i, a))
+            else:
+                always.append((i, a))
+        self._by_trigger = {k: tuple(v) for k, v in by_trigger.items()}
+        self._always = tuple(always)
+
+    def applicable(self, state: State) -> list[GroundAction]:
+        """Return the actions applicable in ``state``, in grounding order."""
+        found = [(i, a) for i, a in self._always if a.applicable(state)]
+        index = self._by_trigger
+        for atom in state:
+            bucket = index.get(atom)
+            if bucket:
+                found.extend((i, a) for i, a in bucket if a.applicable(state))
+        found.sort(key=_first)
+        return [a for _, a in found]
+
+
+def _first(pair: tuple[int, GroundAction]) -> int:
+    return pair[0]

@@ -1,0 +1,13 @@
+"""Shared fixtures over the real PDDL fixtures in tests/data (helpers live in support.py)."""
+
+from __future__ import annotations
+
+import pytest
+
+from support import FIXTURES
+
+
+@pytest.fixture(params=FIXTURES, ids=[f"{d}-{p}" for d, p in FIXTURES])
+def fixture(request: pytest.FixtureRequest) -> tuple[str, str]:
+    """Parametrise a test over every fixture with a known-valid plan."""
+    return request.param  # type: ignore[no-any-return]

@@ -1,0 +1,5 @@
+(define (problem briefcase-2)
+  (:domain briefcase)
+  (:objects home office - place dictionary paycheck - item)
+  (:init (at-case home) (at dictionary home) (at paycheck home))
+  (:goal (and (at dictionary office) (at paycheck home) (not (in dictionary)))))

@@ -1,0 +1,7 @@
+(define (problem lights-3)
+  (:domain lights)
+  (:objects hall kitchen office - room)
+  (:init (at hall) (lit hall) (broken office)
+         (connected hall kitchen) (connected kitchen hall)
+         (connected hall office) (connected office hall))
+  (:goal (and (lit kitchen) (not (lit hall)) (at office))))

@@ -1,0 +1,129 @@
+"""Reading PDDL: every kind of bad input is named precisely, never a traceback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from nsplan.errors import PDDLSemanticError, PDDLSyntaxError, UnsupportedPDDLError
+from nsplan.pddl import load_task, parse_task
+from support import DATA
+
+BW_DOMAIN = (DATA / "blocksworld" / "domain.pddl").read_text()
+BW_P01 = (DATA / "blocksworld" / "p01.pddl").read_text()
+LIGHTS = (DATA / "lights" / "domain.pddl").read_text()
+LIGHTS_P01 = (DATA / "lights" / "p01.pddl").read_text()
+LOG = (DATA / "logistics" / "domain.pddl").read_text()
+LOG_P01 = (DATA / "logistics" / "p01.pddl").read_text()
+
+
+def test_syntax_error_names_file_line_column_and_expected() -> None:
+    """A misplaced keyword is reported at its line and column with what was expected."""
+    bad = BW_DOMAIN.replace("(:action put-down", "(:action put-down :foo")
+    with pytest.raises(PDDLSyntaxError) as info:
+        parse_task(bad, BW_P01, domain_source="bw.pddl")
+    err = info.value
+    assert err.source == "bw.pddl"
+    assert err.line == 9 and err.column == 21
+    assert "':parameters'" in err.expected
+    assert "bw.pddl: syntax error: line 9, column 21" in str(err)
+
+
+def test_unbalanced_parenthesis_reports_end_of_text() -> None:
+    """A missing closing parenthesis says the text ended early."""
+    with pytest.raises(PDDLSyntaxError) as info:
+        parse_task(BW_DOMAIN.rstrip()[:-2], BW_P01)
+    assert "end of text" in str(info.value)
+    assert info.value.line is not None and info.value.line >= 20
+
+
+def test_empty_file_is_a_syntax_error() -> None:
+    """An empty problem text is a syntax error at line 1."""
+    with pytest.raises(PDDLSyntaxError) as info:
+        parse_task(BW_DOMAIN, "  \n")
+    assert info.value.line == 1
+
+
+@pytest.mark.parametrize(
+    ("domain", "problem", "message"),
+    [
+        (
+            BW_DOMAIN.replace("(holding ?x)))\n  (:action put", "(holdingx ?x)))\n  (:action put"),
+            BW_P01,
+            "undeclared predicate 'holdingx'",
+        ),
+        (
+            BW_DOMAIN.replace(
+                "(not (ontable ?x)) (not (clear ?x))", "(not (ontable ?x ?x)) (not (clear ?x))"
+            ),
+            BW_P01,
+            "predicate 'ontable' takes 1 argument(s), got 2",
+        ),
+        (
+            BW_DOMAIN.replace("(holding ?x) :effect", "(holding ?z) :effect").replace(
+                ":precondition (holding ?x)", ":precondition (holding ?z)"
+            ),
+            BW_P01,
+            "undeclared variable ?z",
+        ),
+        (BW_DOMAIN, BW_P01.replace("(on c a)", "(on c z)"), "undeclared object 'z'"),
+        (BW_DOMAIN, BW_P01.replace("(on c a)", "(on c)"), "takes 2 argument(s), got 1"),
+        (BW_DOMAIN, BW_P01.replace("(on c a)", "(onn c a)"), "undeclared predicate 'onn'"),
+        (BW_DOMAIN, BW_P01.replace("(:domain blocks)", "(:domain other)"), "is for domain 'other'"),
+        (
+            LIGHTS.replace(":negative-preconditions ", ""),
+            LIGHTS_P01,
+            "needs requirement :negative-preconditions",
+        ),
+        (LIGHTS.replace(" :equality", ""), LIGHTS_P01, "missing requirement :equality"),
+        (
+            LOG,
+            LOG_P01.replace("pkg1 pkg2 - package", "pkg1 pkg2 - parcel"),
+            "undeclared type 'parcel'",
+        ),
+        (
+            LOG,
+            LOG_P01.replace("(at pkg2 apt2)", "(at pkg2 city1)"),
+            "object 'city1' of type 'city' does not fit predicate 'at'",
+        ),
+        (LOG.replace(":typing", ""), LOG_P01, "missing requirement :typing"),
+    ],
+)
+def test_semantic_errors_are_named(domain: str, problem: str, message: str) -> None:
+    """Undeclared names, wrong arities, wrong types and missing requirements are named."""
+    with pytest.raises(PDDLSemanticError) as info:
+        parse_task(domain, problem)
+    assert message in str(info.value)
+
+
+def test_disjunctive_precondition_is_unsupported_with_a_clear_message() -> None:
+    """An (or ...) precondition is refused by name, not mis-handled."""
+    domain = BW_DOMAIN.replace(
+        ":requirements :strips", ":requirements :strips :disjunctive-preconditions"
+    ).replace(":precondition (holding ?x)", ":precondition (or (holding ?x) (clear ?x))")
+    with pytest.raises(UnsupportedPDDLError, match="disjunctive"):
+        parse_task(domain, BW_P01)
+
+
+def test_missing_file_is_named(tmp_path: Path) -> None:
+    """A file that does not exist is reported with its path."""
+    with pytest.raises(PDDLSemanticError, match="nope.pddl: file not found"):
+        load_task(tmp_path / "nope.pddl", DATA / "blocksworld" / "p01.pddl")
+
+
+def test_names_are_case_insensitive() -> None:
+    """PDDL is case-insensitive: upper-case names read as their lower-case form."""
+    task = parse_task(BW_DOMAIN.upper().replace("?X", "?x").replace("?Y", "?y"), BW_P01.upper())
+    assert task.name == "blocks-4-0"
+    assert ("on", ("c", "a")) in task.init
+    assert "pick-up" in task.schemas
+
+
+def test_typed_objects_and_hierarchy() -> None:
+    """Objects keep their declared types; subtypes belong to their supertypes."""
+    task = parse_task(LOG, LOG_P01)
+    assert task.objects["truck1"] == "truck"
+    assert task.is_of_type("truck1", ["vehicle"]) and task.is_of_type("truck1", ["physobj"])
+    assert not task.is_of_type("truck1", ["package"])
+    assert set(task.objects_of_type["place"]) == {"apt1", "apt2", "pos1", "pos2"}
