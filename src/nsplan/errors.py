@@ -69,7 +69,7 @@ class PDDLSyntaxError(PDDLError):
 
 
 class PDDLSemanticError(PDDLError):
-    """PDDL that parses but names something undeclared, has a wrong arity, or lacks a requirement."""
+    """PDDL that parses but names something undeclared, has a wrong arity or lacks a requirement."""
 
 
 class UnsupportedPDDLError(PDDLError):
