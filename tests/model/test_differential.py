@@ -13,8 +13,8 @@ import zlib
 
 import pytest
 
-from nsplan.model import Literal, Plan, PlanStep, format_plan, validate
-from support import FIXTURES, fixture_paths, fixture_task
+from nsplan.model import Plan, format_plan, validate
+from support import FIXTURES, fixture_paths, fixture_task, plan_variants
 
 up = pytest.importorskip("unified_planning", reason="unified-planning is a test dependency")
 from unified_planning.engines import SequentialPlanValidator, ValidationResultStatus  # noqa: E402
@@ -32,27 +32,6 @@ def _up_verdict(domain_text: str, problem_text: str, plan: Plan) -> bool:
     return bool(result.status == ValidationResultStatus.VALID)
 
 
-def _variants(task, rng):  # type: ignore[no-untyped-def]
-    gen = task.successor_generator()
-    state, steps = task.init, []
-    for _ in range(rng.randint(1, 25)):
-        applicable = gen.applicable(state)
-        if not applicable:
-            break
-        a = rng.choice(applicable)
-        steps.append(PlanStep(a.name, a.args))
-        state = a.apply(state)
-    yield Plan(tuple(steps)), None
-    goal = [Literal(at) for at in sorted(state - task.static_facts)]
-    yield Plan(tuple(steps)), rng.sample(goal, min(3, len(goal)))
-    if len(steps) >= 2:
-        k = rng.randrange(len(steps))
-        yield Plan(tuple(steps[:k] + steps[k + 1 :])), rng.sample(goal, min(3, len(goal)))
-        i = rng.randrange(len(steps) - 1)
-        swapped = steps[:i] + [steps[i + 1], steps[i]] + steps[i + 2 :]
-        yield Plan(tuple(swapped)), rng.sample(goal, min(3, len(goal)))
-
-
 @pytest.mark.parametrize("fixture_id", FIXTURES, ids=[f"{d}-{p}" for d, p in FIXTURES])
 def test_verdicts_agree_with_unified_planning(fixture_id: tuple[str, str]) -> None:
     """On ~32 seeded plans per fixture, both validators give the same verdict."""
@@ -61,7 +40,7 @@ def test_verdicts_agree_with_unified_planning(fixture_id: tuple[str, str]) -> No
     rng = random.Random(zlib.crc32("-".join(fixture_id).encode()))
     verdicts = []
     for _ in range(8):
-        for plan, goal in _variants(task, rng):
+        for plan, goal in plan_variants(task, rng):
             judged = task if goal is None else task.with_problem(goal=goal)
             ours = validate(judged, plan).valid
             theirs = _up_verdict(domain_text, judged.problem_pddl(), plan)
