@@ -82,3 +82,19 @@ def test_version_and_help() -> None:
         [sys.executable, "-m", "nsplan", "validate", "--help"], capture_output=True, text=True
     )
     assert proc.returncode == 0 and "examples:" in proc.stdout
+
+
+class _ClosedPipe(io.StringIO):
+    def write(self, s: str) -> int:
+        raise BrokenPipeError
+
+
+def test_broken_pipe_is_not_a_traceback(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the reader of our output goes away (`| head`), main returns quietly."""
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("nsplan.cli.main"), "_silence_stdout", lambda: None)
+    d, p, plan = fixture_paths("gripper", "p01")
+    err = io.StringIO()
+    assert main(["validate", str(d), str(p), str(plan)], out=_ClosedPipe(), err=err) == 0
+    assert err.getvalue() == ""

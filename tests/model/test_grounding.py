@@ -88,3 +88,18 @@ def test_ground_checks_arity_objects_and_types() -> None:
         task.ground("unload", ("pkg9", "truck1", "pos1"))
     a = task.ground("UNLOAD", ("PKG1", "truck1", "pos1"))
     assert a.args == ("pkg1", "truck1", "pos1")
+
+
+def test_subproblem_grounding_equals_fresh_grounding() -> None:
+    """A sub-problem reuses the static grounding yet grounds exactly like a fresh parse."""
+    from nsplan.pddl import parse_task
+
+    task = fixture_task("logistics", "p01")
+    task.ground_all()
+    state = task.ground("load-truck", ("pkg1", "truck1", "pos1")).apply(task.init)
+    sub = task.with_problem(init=state, goal=task.goal, name="sub")
+    fresh = parse_task(task.domain_pddl, sub.problem_pddl())
+    assert sub.ground_all() == fresh.ground_all()
+    assert sub._memo["static"] is task._memo["static"]
+    other = task.with_problem(init=state - {("in-city", ("pos1", "city1"))}, name="changed")
+    assert other.ground_all() == parse_task(task.domain_pddl, other.problem_pddl()).ground_all()

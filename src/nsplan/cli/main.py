@@ -78,3 +78,18 @@ def main(
     except KeyboardInterrupt:
         print("nsplan: interrupted", file=err)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (`nsplan solve ... | head -1`): not an error.
+        # Point stdout at devnull so the interpreter's final flush does not fail again.
+        _silence_stdout()
+        return EXIT_OK
+
+
+def _silence_stdout() -> None:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass

@@ -7,10 +7,10 @@ import json
 from typing import Any, TextIO
 
 from nsplan.errors import ConfigError
-from nsplan.model import format_plan, write_plan
+from nsplan.model import Task, format_plan, write_plan
+from nsplan.pddl import load_task
 from nsplan.planners import FD_CONFIGS, PLANNERS, Budget, PlanResult, Status, make_planner
 from nsplan.planners.fast_downward import INPUT_ERROR_EXIT_CODES
-from nsplan.pddl import load_task
 
 DEFAULT_TIME_LIMIT_S = 60.0
 
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     planner = make_planner(args.planner, **options)
     result = planner.solve(task, budget)
     if result.plan is not None and args.output:
-        write_plan(args.output, result.plan, _int_cost(result))
+        write_plan(args.output, result.plan, _plan_cost(result, task))
     if args.json:
         record = result.to_record()
         record["plan_file"] = args.output
@@ -82,7 +82,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     else:
         _print_summary(result, out)
         if result.plan is not None and not args.output:
-            print(format_plan(result.plan, _int_cost(result)), end="", file=out)
+            print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
     if result.status is Status.ERROR:
         print(f"nsplan: error: {result.message}", file=err)
         if result.stderr_tail:
@@ -96,17 +96,20 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 def _planner_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.planner != "fd":
-        for flag, value in (("--alias", args.alias), ("--search", args.search),
-                            ("--fast-downward", args.fast_downward)):
+        for flag, value in (
+            ("--alias", args.alias),
+            ("--search", args.search),
+            ("--fast-downward", args.fast_downward),
+        ):
             if value is not None:
                 raise ConfigError(f"{flag} applies to --planner fd only")
         return {}
     return {"alias": args.alias, "search": args.search, "driver": args.fast_downward}
 
 
-def _int_cost(result: PlanResult) -> int | None:
-    """Return the cost for the plan file's comment, or None where it is the plan length."""
-    if result.cost is None or result.plan is None or result.cost == len(result.plan):
+def _plan_cost(result: PlanResult, task: Task) -> int | None:
+    """Return the cost for the plan file's comment; None marks a unit-cost task."""
+    if result.cost is None or ":action-costs" not in task.requirements:
         return None
     return int(result.cost)
 

@@ -9,7 +9,7 @@ whose positive preconditions are reachable in the delete relaxation from the ini
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 from nsplan.model.actions import GroundAction
@@ -20,12 +20,16 @@ if TYPE_CHECKING:
     from nsplan.model.task import Task
 
 
-def ground_reachable(task: Task) -> tuple[GroundAction, ...]:
-    """Ground every action of ``task`` that is reachable in the delete relaxation."""
+def ground_static(task: Task) -> tuple[GroundAction, ...]:
+    """Ground every action whose static preconditions and (in)equalities hold.
+
+    This depends only on the schemas, the objects and the static facts, so sub-problems of
+    one task (same objects, other fluents in init) can share it.
+    """
     candidates: list[GroundAction] = []
     for name in sorted(task.schemas):
         candidates.extend(_ground_schema(task, task.schemas[name]))
-    return _relaxed_reachable(task.init, candidates)
+    return tuple(candidates)
 
 
 def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
@@ -85,7 +89,9 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
         yield from extend(0)
 
 
-def _relaxed_reachable(init: State, actions: list[GroundAction]) -> tuple[GroundAction, ...]:
+def relaxed_reachable(
+    init: State, actions: Sequence[GroundAction]
+) -> tuple[GroundAction, ...]:
     """Keep the actions whose positive preconditions become true ignoring deletes."""
     waiting: dict[Atom, list[int]] = {}
     missing = [0] * len(actions)

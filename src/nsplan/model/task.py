@@ -135,13 +135,18 @@ class Task:
     def ground_all(self) -> tuple[GroundAction, ...]:
         """Return every ground action reachable in the delete relaxation, sorted.
 
-        Computed once per task (see ``nsplan.model.grounding``).
+        Computed once per task (see ``nsplan.model.grounding``); the statically pruned
+        candidates are shared with sub-problems that keep the same static facts.
         """
         cached = self._memo.get("all")
         if cached is None:
-            from nsplan.model.grounding import ground_reachable
+            from nsplan.model.grounding import ground_static, relaxed_reachable
 
-            cached = ground_reachable(self)
+            shared = self._memo.get("static")
+            if shared is None or shared[0] != self.static_facts:
+                shared = (self.static_facts, ground_static(self))
+                self._memo["static"] = shared
+            cached = relaxed_reachable(self.init, shared[1])
             self._memo["all"] = cached
         return cached  # type: ignore[no-any-return]
 
@@ -168,8 +173,10 @@ class Task:
             name=name if name is not None else self.name,
             init=frozenset(init) if init is not None else self.init,
             goal=tuple(goal) if goal is not None else self.goal,
-            # Single ground actions depend only on schemas and objects: share them.
-            _memo={"ground": self._memo.setdefault("ground", {})},
+            # Single ground actions depend only on schemas and objects, and the statically
+            # pruned grounding only on the static facts too (checked on use): share them.
+            _memo={"ground": self._memo.setdefault("ground", {})}
+            | ({"static": self._memo["static"]} if "static" in self._memo else {}),
         )
 
     def problem_pddl(self) -> str:

@@ -1,0 +1,227 @@
+"""Print the planner speed figures README quotes.
+
+1. Sub-problem overhead: what a ``solve_subproblem`` call with Fast Downward costs beyond
+   the time Fast Downward itself reports ("Planner time", CPU seconds of its driver,
+   translator and search). The subgoal planner makes one such call per subgoal.
+2. ``lama-first`` versus ``seq-opt-fdss-1`` on random blocksworld problems of growing size.
+
+Run: ``.venv/bin/python benchmarks/bench_planners.py [--quick]``. Figures depend on the
+machine and its load; the script prints what it ran on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from nsplan.model import Task, validate
+from nsplan.pddl import parse_task
+from nsplan.planners import (
+    BreadthFirstSearch,
+    Budget,
+    FastDownward,
+    PlanResult,
+    make_subtask,
+    solve_subproblem,
+)
+
+DOMAIN = (
+    Path(__file__).parent.parent / "tests" / "data" / "blocksworld" / "domain.pddl"
+).read_text()
+
+
+def blocksworld(n: int, seed: int) -> Task:
+    """A random ``n``-block task: random towers to random towers."""
+    rng = random.Random(seed)
+    blocks = [f"b{i}" for i in range(n)]
+
+    def towers() -> list[list[str]]:
+        order = blocks[:]
+        rng.shuffle(order)
+        stacks: list[list[str]] = []
+        for b in order:
+            if stacks and rng.random() < 0.6:
+                rng.choice(stacks).append(b)
+            else:
+                stacks.append([b])
+        return stacks
+
+    def facts(stacks: list[list[str]]) -> list[str]:
+        out: list[str] = []
+        for t in stacks:
+            out += [f"(ontable {t[0]})", f"(clear {t[-1]})"]
+            out += [f"(on {x} {y})" for x, y in zip(t[1:], t, strict=False)]
+        return out
+
+    init = [*facts(towers()), "(handempty)"]
+    goal = [f for f in facts(towers()) if f.startswith("(on ")]
+    problem = (
+        f"(define (problem bw-{n}-{seed}) (:domain blocks) (:objects {' '.join(blocks)})"
+        f" (:init {' '.join(init)}) (:goal (and {' '.join(goal)})))"
+    )
+    return parse_task(DOMAIN, problem)
+
+
+def random_subproblems(task: Task, count: int, seed: int) -> list[tuple[frozenset, tuple]]:
+    """States from random walks, each with a subgoal of one or two of the task's goal atoms."""
+    rng = random.Random(seed)
+    succ = task.successor_generator()
+    out = []
+    while len(out) < count:
+        state = task.init
+        for _ in range(rng.randint(0, 30)):
+            state = rng.choice(succ.applicable(state)).apply(state)
+        unmet = [g for g in task.goal if not g.holds(state)]
+        if unmet:
+            goal = tuple(rng.sample(unmet, min(len(unmet), rng.randint(1, 2))))
+            out.append((state, goal))
+    return out
+
+
+def _bare_driver_run(fd: FastDownward, task: Task, state: frozenset, goal: tuple) -> float:
+    """Time the same driver command run bare: what any caller of Fast Downward pays."""
+    with tempfile.TemporaryDirectory(prefix="nsplan-bench-") as tmp:
+        (Path(tmp) / "domain.pddl").write_text(task.domain_pddl)
+        (Path(tmp) / "problem.pddl").write_text(make_subtask(task, state, goal).problem_pddl())
+        cmd = [sys.executable, str(fd.driver), "--overall-time-limit", "31s"]
+        cmd += ["--alias", "lama-first", "domain.pddl", "problem.pddl"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
+def pct(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def bench_overhead(calls: int) -> None:
+    print(f"## Sub-problem overhead (blocksworld, 8 blocks, {calls} sub-problems, lama-first)")
+    task = blocksworld(8, seed=11)
+    subs = random_subproblems(task, calls, seed=5)
+    fd = FastDownward("lama-first")
+    budget = Budget(time_s=30.0)
+    solve_subproblem(fd, task, *subs[0], budget)  # warm the file cache
+    walls, fd_times, builds, overheads, bare = [], [], [], [], []
+    for i, (state, goal) in enumerate(subs):
+        # Alternate which goes first, so drifting machine load hits both alike.
+        for which in ("nsplan", "bare") if i % 2 == 0 else ("bare", "nsplan"):
+            if which == "bare":
+                bare.append(_bare_driver_run(fd, task, state, goal))
+                continue
+            r = solve_subproblem(fd, task, state, goal, budget)
+            assert r.solved and r.plan is not None, r.message
+            assert validate(make_subtask(task, state, goal), r.plan).valid
+            assert r.planner_time_s is not None
+            walls.append(r.wall_time_s)
+            fd_times.append(r.planner_time_s)
+            builds.append(r.stats["subproblem_build_s"])
+            overheads.append(r.wall_time_s - r.planner_time_s)
+    t0 = time.perf_counter()
+    for state, goal in subs:
+        make_subtask(task, state, goal).problem_pddl()
+    pddl_ms = (time.perf_counter() - t0) / len(subs) * 1e3
+    t0 = time.perf_counter()
+    for _ in range(len(subs)):
+        with tempfile.TemporaryDirectory(prefix="nsplan-bench-") as tmp:
+            (Path(tmp) / "domain.pddl").write_text(task.domain_pddl)
+            (Path(tmp) / "problem.pddl").write_text(task.problem_pddl())
+    tmp_ms = (time.perf_counter() - t0) / len(subs) * 1e3
+    bfs_walls = [
+        solve_subproblem(BreadthFirstSearch(), task, s, g, budget).wall_time_s for s, g in subs
+    ]
+
+    def row(name: str, xs: list[float]) -> None:
+        print(
+            f"  {name:<34} median {statistics.median(xs) * 1e3:8.2f} ms   "
+            f"mean {statistics.mean(xs) * 1e3:8.2f} ms   p90 {pct(xs, 0.9) * 1e3:8.2f} ms"
+        )
+
+    row("wall time per call (nsplan)", walls)
+    row("Fast Downward's own 'Planner time'", fd_times)
+    row("overhead = wall - planner time", overheads)
+    row("bare driver run, same command", bare)
+    row("nsplan's own share = wall - bare", [w - b for w, b in zip(walls, bare, strict=True)])
+    row("  of which: building the sub-task", builds)
+    print(f"  {'  of which: writing problem PDDL':<34} mean {pddl_ms:7.2f} ms")
+    print(f"  {'  of which: temp dir + 2 files':<34} mean {tmp_ms:7.2f} ms")
+    row("same sub-problems, in-process BFS", bfs_walls)
+    print()
+
+
+def bench_configs(sizes: list[int], seeds: int, opt_budget: float, opt_max: int) -> None:
+    print(
+        f"## lama-first vs seq-opt-fdss-1 on random blocksworld ({seeds} seeds per size; "
+        f"fdss-1 budget {opt_budget:g} s, run up to {opt_max} blocks)"
+    )
+    print(
+        f"  {'blocks':>6}  {'lama-first median/max':>22}  {'fdss-1 median/max':>19}  "
+        f"{'fdss-1 solved':>13}  {'mean length lama/fdss-1':>23}"
+    )
+    lama = FastDownward("lama-first")
+    opt = FastDownward("seq-opt-fdss-1")
+    for n in sizes:
+        lama_runs: list[PlanResult] = []
+        opt_runs: list[PlanResult] = []
+        for seed in range(seeds):
+            task = blocksworld(n, seed=100 * n + seed)
+            r = lama.solve(task, Budget(60.0))
+            assert r.plan is not None and validate(task, r.plan).valid, r.message
+            lama_runs.append(r)
+            if n <= opt_max:
+                o = opt.solve(task, Budget(opt_budget))
+                if o.plan is not None:
+                    assert validate(task, o.plan).valid
+                    assert len(o.plan) <= len(r.plan)
+                opt_runs.append(o)
+        lama_t = [r.wall_time_s for r in lama_runs]
+        cells = f"{statistics.median(lama_t):9.2f}s / {max(lama_t):7.2f}s"
+        if opt_runs:
+            opt_t = [o.wall_time_s for o in opt_runs]
+            both = [(r, o) for r, o in zip(lama_runs, opt_runs, strict=True) if o.plan]
+            failed = sorted({o.status.value for o in opt_runs if not o.solved})
+            solved = f"{len(both)}/{len(opt_runs)}" + (f" ({', '.join(failed)})" if failed else "")
+            lengths = "-"
+            if both:
+                ll = statistics.mean(len(r.plan or ()) for r, _ in both)
+                ol = statistics.mean(len(o.plan or ()) for _, o in both)
+                lengths = f"{ll:.1f} / {ol:.1f}"
+            cells += f"  {statistics.median(opt_t):7.2f}s / {max(opt_t):7.2f}s"
+            cells += f"  {solved:>13}  {lengths:>23}"
+        else:
+            ll = statistics.mean(len(r.plan or ()) for r in lama_runs)
+            cells += f"  {'not run':>19}  {'-':>13}  {f'{ll:.1f} / -':>23}"
+        print(f"  {n:>6}  {cells}")
+    print()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer calls and sizes")
+    args = parser.parse_args()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"# nsplan planner benchmarks: Python {platform.python_version()}, "
+        f"{os.cpu_count()} CPUs, load average {load:.2f}, Fast Downward from "
+        f"{FastDownward().driver.parent.parent.name}"
+    )
+    print()
+    if args.quick:
+        bench_overhead(calls=10)
+        bench_configs([4, 6, 8], seeds=2, opt_budget=20.0, opt_max=8)
+    else:
+        bench_overhead(calls=40)
+        bench_configs([4, 6, 8, 10, 12, 15, 20, 30, 40], seeds=3, opt_budget=30.0, opt_max=12)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""Planners behind one interface: ``solve(task, budget) -> PlanResult``.
+
+Fast Downward (an external process) and two pure-Python reference searches, built by name
+through an explicit registry, plus the sub-problem solver the subgoal planner calls::
+
+    planner = make_planner("fd", alias="lama-first")
+    result = planner.solve(task, Budget(time_s=10.0, memory_mb=2048))
+    if result.solved: ...
+"""
+
+from nsplan.planners.base import Budget, Planner, PlanResult, Status
+from nsplan.planners.fast_downward import CONFIGS as FD_CONFIGS
+from nsplan.planners.fast_downward import FastDownward
+from nsplan.planners.locate import locate_fast_downward
+from nsplan.planners.registry import PLANNERS, make_planner
+from nsplan.planners.search import BreadthFirstSearch, FFHeuristic, GreedyBestFirstSearch
+from nsplan.planners.subproblem import make_subtask, solve_subproblem
+
+__all__ = [
+    "FD_CONFIGS",
+    "PLANNERS",
+    "BreadthFirstSearch",
+    "Budget",
+    "FFHeuristic",
+    "FastDownward",
+    "GreedyBestFirstSearch",
+    "PlanResult",
+    "Planner",
+    "Status",
+    "locate_fast_downward",
+    "make_planner",
+    "make_subtask",
+    "solve_subproblem",
+]

@@ -1,0 +1,432 @@
+"""Fast Downward as an nsplan planner: one driver process per call, in its own temp dir.
+
+Fast Downward (GPL) runs as a separate process through its own driver script, never linked
+in. Each call writes ``domain.pddl`` and ``problem.pddl`` into a fresh temporary directory,
+runs the driver there (so the translator's ``output.sas`` and the ``sas_plan*`` files of
+concurrent calls cannot collide), reads the plan back and removes the directory.
+
+Limits: the budget's time becomes the driver's ``--overall-time-limit`` (whole seconds,
+rounded up; the driver enforces it as CPU time and needs it for portfolios) and its memory
+``--overall-memory-limit``. Because CPU time lags wall time when calls share cores, nsplan
+also keeps a wall-clock deadline of its own and kills the driver's whole process group when
+it passes.
+
+Failures of the planner process (crashes, input errors reported by Fast Downward) come back
+as a ``Status.ERROR`` result carrying the tail of its stderr, so a batch run records them
+and goes on; only a missing driver raises (``PlannerNotFoundError``), since then nothing
+was run at all.
+
+Fast Downward has no machine-readable output, so its statistics are read from its log here,
+once, at the boundary, into ``PlanResult.stats``; nothing downstream reads the log.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from nsplan.errors import ConfigError
+from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.planners.locate import locate_fast_downward
+
+if TYPE_CHECKING:
+    from nsplan.model import Plan, Task
+
+
+@dataclass(frozen=True, slots=True)
+class FDConfig:
+    """A named Fast Downward configuration and what its results mean.
+
+    ``optimal``: a plan it returns is optimal. ``portfolio``: the driver splits the time
+    limit among several searches, so it needs a limit of at least ``min_time_s`` (the driver
+    rounds each share down to whole seconds, and a share of 0 s runs nothing).
+    """
+
+    name: str
+    driver_args: tuple[str, ...]
+    optimal: bool = False
+    portfolio: bool = False
+    min_time_s: float | None = None
+
+
+def _alias(
+    name: str, optimal: bool = False, portfolio: bool = False, min_time_s: float | None = None
+) -> FDConfig:
+    return FDConfig(name, ("--alias", name), optimal, portfolio, min_time_s)
+
+
+#: Explicit registry of the named configurations nsplan knows the meaning of.
+CONFIGS: dict[str, FDConfig] = {
+    c.name: c
+    for c in (
+        _alias("lama-first"),
+        _alias("lama"),
+        _alias("seq-sat-lama-2011"),
+        _alias("seq-opt-lmcut", optimal=True),
+        _alias("seq-opt-bjolp", optimal=True),
+        # The first of its four searches gets 175/1631 of the remaining time, rounded down
+        # to whole seconds: it needs 10 s left after translation and the driver's own
+        # rounding, hence 12 s overall. With less, the portfolio runs no search at all.
+        _alias("seq-opt-fdss-1", optimal=True, portfolio=True, min_time_s=12.0),
+    )
+}
+
+DEFAULT_ALIAS = "lama-first"
+
+# Exit codes of the driver (driver/returncodes.py of Fast Downward).
+_PLAN_FOUND = frozenset({0, 1, 2, 3})  # 1-3: a portfolio found a plan, then ran out
+_PROVEN_UNSOLVABLE = frozenset({10, 11})
+_INCOMPLETE = frozenset({12, 13})  # 13: unsolvable within a cost bound only: no proof
+_OUT_OF_MEMORY = frozenset({20, 22})
+_OUT_OF_TIME = frozenset({21, 23, 24})  # 24: some searches out of memory, the last of time
+#: The planner rejected its input (the PDDL, or a --search string): the user's to fix.
+INPUT_ERROR_EXIT_CODES = frozenset({31, 33})  # translate / search input error
+_SIGXCPU_EXIT = 256 - signal.SIGXCPU  # the driver passes a child's signal on as -signum
+_SIGKILL_EXIT = 256 - signal.SIGKILL
+
+_STDERR_TAIL_LINES = 25
+_WALL_GRACE_S = 1.0  # time for the driver to stop cleanly after its own CPU limit fires
+
+
+class FastDownward:
+    """Run Fast Downward on a task with a named configuration or a free-form search.
+
+    ``driver`` overrides where ``fast-downward.py`` is (see ``locate_fast_downward``);
+    ``python`` is the interpreter that runs it; ``workdir_root`` is where the per-call
+    temporary directories go (default: the system temp dir); ``clock`` measures wall time;
+    ``environ`` is the environment the driver sees. ``optimal`` declares that a free-form
+    ``search`` is optimal (nsplan cannot tell from the string).
+    """
+
+    name = "fd"
+
+    def __init__(
+        self,
+        alias: str | None = None,
+        search: str | None = None,
+        *,
+        optimal: bool = False,
+        driver: str | os.PathLike[str] | None = None,
+        python: str = sys.executable,
+        workdir_root: str | os.PathLike[str] | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+        environ: Mapping[str, str] | None = None,
+    ) -> None:
+        if alias is not None and search is not None:
+            raise ConfigError("give either a Fast Downward alias or a --search string, not both")
+        if search is not None:
+            if not search.strip():
+                raise ConfigError("the Fast Downward --search string is empty")
+            self.config = FDConfig(f"search:{search}", ("--search", search), optimal=optimal)
+        else:
+            alias = alias or DEFAULT_ALIAS
+            if alias not in CONFIGS:
+                known = ", ".join(sorted(CONFIGS))
+                raise ConfigError(f"unknown Fast Downward alias {alias!r}; known: {known}")
+            self.config = CONFIGS[alias]
+        self._environ = dict(os.environ if environ is None else environ)
+        self.driver = locate_fast_downward(driver, self._environ)
+        self._python = python
+        self._workdir_root = Path(workdir_root) if workdir_root is not None else None
+        self._clock = clock
+
+    def solve(self, task: Task, budget: Budget) -> PlanResult:
+        """Solve ``task`` within ``budget``; planner-side failures become a status."""
+        self._check_budget(budget)
+        start = self._clock()
+        domain_text, problem_text = task.domain_pddl, task.problem_pddl()
+        with tempfile.TemporaryDirectory(prefix="nsplan-fd-", dir=self._workdir_root) as tmp:
+            workdir = Path(tmp)
+            (workdir / "domain.pddl").write_text(domain_text, encoding="utf-8")
+            (workdir / "problem.pddl").write_text(problem_text, encoding="utf-8")
+            run = _run_driver(self._command(budget), workdir, budget, self._environ)
+            plans = _read_plans(workdir)
+        return self._result(run, plans, wall_time_s=self._clock() - start)
+
+    def _check_budget(self, budget: Budget) -> None:
+        cfg = self.config
+        if cfg.portfolio and (budget.time_s is None or budget.time_s < (cfg.min_time_s or 0)):
+            raise ConfigError(
+                f"the portfolio {cfg.name} needs a time limit of at least {cfg.min_time_s:g} s "
+                f"(it divides the limit among its searches); got {budget.time_s}"
+            )
+
+    def _command(self, budget: Budget) -> list[str]:
+        cmd = [self._python, str(self.driver)]
+        if budget.time_s is not None:
+            cmd += ["--overall-time-limit", f"{_driver_time_limit(budget.time_s, self.config)}s"]
+        if budget.memory_mb is not None:
+            cmd += ["--overall-memory-limit", f"{budget.memory_mb}M"]
+        cmd += ["--plan-file", "sas_plan", "--sas-file", "output.sas"]
+        if self.config.driver_args[0] == "--alias":
+            return cmd + list(self.config.driver_args) + ["domain.pddl", "problem.pddl"]
+        # A free-form search: the PDDL files come before the search options.
+        return cmd + ["domain.pddl", "problem.pddl"] + list(self.config.driver_args)
+
+    def _result(self, run: _Run, plans: list[tuple[float, Plan]], wall_time_s: float) -> PlanResult:
+        stats = parse_log(run.stdout)
+        planner_time = stats.pop("planner_time_s", None)
+        plan: Plan | None = None
+        cost: float | None = None
+        tail = ""
+        if plans:
+            # Anytime searches write sas_plan.1, .2, ... of decreasing cost: keep the cheapest
+            # (the latest among equals).
+            cost, plan = min(reversed(plans), key=lambda cp: cp[0])
+            status = Status.SOLVED_OPTIMAL if self.config.optimal else Status.SOLVED_SATISFICING
+            message = "" if run.returncode == 0 else _describe_stop(run)
+        else:
+            status, message = classify_exit(run.returncode, run.killed, run.stdout + run.stderr)
+            if status is Status.ERROR:
+                tail = _tail(run.stderr) or _tail(run.stdout)
+        return PlanResult(
+            status,
+            plan=plan,
+            cost=cost,
+            wall_time_s=wall_time_s,
+            planner_time_s=planner_time,
+            stats=stats,
+            planner=self.name,
+            config=self.config.name,
+            message=message,
+            stderr_tail=tail,
+            exit_code=run.returncode,
+        )
+
+
+def _driver_time_limit(time_s: float, config: FDConfig) -> int:
+    """Return the whole-second CPU limit to hand the driver for a wall budget of ``time_s``.
+
+    The driver rounds each component's remaining time *down* to whole seconds, so a 1 s
+    limit leaves the translator 0 s and kills it at once. A single search therefore gets
+    one second more than the budget: nsplan's own wall-clock deadline is what enforces the
+    budget, and the CPU limit is a backstop that also holds if nsplan itself dies. A
+    portfolio gets the budget itself, rounded up, since it divides that among its searches.
+    """
+    return math.ceil(time_s) + (0 if config.portfolio else 1)
+
+
+def classify_exit(returncode: int | None, killed: bool, log: str = "") -> tuple[Status, str]:
+    """Map a driver run that produced no plan onto a status and a one-line message.
+
+    Only exit codes 10 (the translator proved the goal unreachable) and 11 (a complete
+    search exhausted the state space) count as proofs of unsolvability.
+    """
+    if killed:
+        return Status.TIMEOUT, "wall-clock limit reached; nsplan stopped the planner"
+    if returncode is None:
+        return Status.ERROR, "the planner did not report an exit code"
+    if returncode in _PROVEN_UNSOLVABLE:
+        who = "translator" if returncode == 10 else "search"
+        return Status.UNSOLVABLE, f"the {who} proved the task unsolvable (exit code {returncode})"
+    if returncode in _INCOMPLETE:
+        return (
+            Status.UNSOLVED_INCOMPLETE,
+            f"the search stopped without a plan but is incomplete (exit code {returncode})",
+        )
+    if returncode in _OUT_OF_MEMORY:
+        return Status.OUT_OF_MEMORY, f"out of memory (exit code {returncode})"
+    if returncode in _OUT_OF_TIME or returncode == _SIGXCPU_EXIT:
+        return Status.TIMEOUT, f"out of time (exit code {returncode})"
+    if returncode == 1 and "Unhandled exit codes: set()" in log:
+        # The portfolio driver found no time left for even its first search.
+        return Status.TIMEOUT, "the portfolio had no time left to run any search"
+    if returncode in _PLAN_FOUND:
+        return Status.ERROR, f"exit code {returncode} but no plan file was written"
+    if 30 <= returncode <= 39:
+        return Status.ERROR, f"the planner failed (exit code {returncode})"
+    if returncode == _SIGKILL_EXIT or returncode == -signal.SIGKILL:
+        return (
+            Status.ERROR,
+            "the planner was killed by SIGKILL (its hard CPU limit or the system's OOM killer)",
+        )
+    if returncode < 0 or returncode >= 128:
+        signum = -returncode if returncode < 0 else 256 - returncode
+        return Status.ERROR, f"the planner was killed by signal {signum}"
+    return Status.ERROR, f"unexpected exit code {returncode}"
+
+
+def _describe_stop(run: _Run) -> str:
+    if run.killed:
+        return "wall-clock limit reached; kept the best plan found so far"
+    return f"planner stopped with exit code {run.returncode}; kept the best plan found"
+
+
+# -- the process -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class _Run:
+    returncode: int | None
+    killed: bool
+    stdout: str
+    stderr: str
+
+
+def _run_driver(cmd: list[str], workdir: Path, budget: Budget, environ: Mapping[str, str]) -> _Run:
+    """Run the driver in ``workdir``; kill its whole process group at the wall deadline.
+
+    Output goes to files, not pipes, so a chatty search cannot block on a full pipe and the
+    deadline needs no reader thread.
+    """
+    deadline = None if budget.time_s is None else budget.time_s + _WALL_GRACE_S
+    out_path, err_path = workdir / "driver.out", workdir / "driver.err"
+    killed = False
+    with out_path.open("wb") as out, err_path.open("wb") as err:
+        proc = subprocess.Popen(
+            cmd,
+            cwd=workdir,
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=err,
+            env=dict(environ),
+            start_new_session=True,  # its own process group, so we can stop the searches too
+        )
+        try:
+            killed = not _wait_until(proc, deadline)
+        finally:
+            # Also after a normal exit: no stray child may outlive the temp dir.
+            _kill_group(proc)
+    return _Run(
+        returncode=None if killed else proc.returncode,
+        killed=killed,
+        stdout=out_path.read_text(encoding="utf-8", errors="replace"),
+        stderr=err_path.read_text(encoding="utf-8", errors="replace"),
+    )
+
+
+def _wait_until(proc: subprocess.Popen[bytes], timeout: float | None) -> bool:
+    """Wait for ``proc`` to exit within ``timeout`` seconds; tell whether it did.
+
+    The process is not reaped here, so its pid (and process group) cannot be reused before
+    ``_kill_group`` runs. On Linux a pidfd wakes us the moment it exits; ``Popen.wait`` with
+    a timeout instead polls with sleeps of up to 50 ms, which every sub-problem call would
+    pay. Elsewhere we fall back to that polling.
+    """
+    if timeout is None:
+        os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOWAIT)
+        return True
+    pidfd_open = getattr(os, "pidfd_open", None)
+    if pidfd_open is not None:
+        try:
+            fd = pidfd_open(proc.pid)
+        except OSError:
+            fd = None
+        if fd is not None:
+            try:
+                ready, _, _ = select.select([fd], [], [], timeout)
+                return bool(ready)
+            finally:
+                os.close(fd)
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False
+    return True
+
+
+def _kill_group(proc: subprocess.Popen[bytes]) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
+
+
+def _tail(text: str, lines: int = _STDERR_TAIL_LINES) -> str:
+    return "\n".join(text.strip().splitlines()[-lines:])
+
+
+# -- plans -------------------------------------------------------------------------------
+
+_COST_LINE = re.compile(r"^; cost = (\d+(?:\.\d+)?) \((?:unit|general) cost\)\s*$", re.M)
+_PLAN_FILE = re.compile(r"^sas_plan(?:\.(\d+))?$")
+
+
+def _read_plans(workdir: Path) -> list[tuple[float, Plan]]:
+    """Read every complete plan file, in the order the planner wrote them.
+
+    A plan file is complete when it ends with Fast Downward's ``; cost = N`` line; a file
+    cut short by a kill lacks it and is ignored.
+    """
+    from nsplan.model import parse_plan
+
+    found: list[tuple[int, Path]] = []
+    for path in workdir.iterdir():
+        m = _PLAN_FILE.match(path.name)
+        if m:
+            found.append((int(m.group(1) or 0), path))
+    plans: list[tuple[float, Plan]] = []
+    for _, path in sorted(found):
+        text = path.read_text(encoding="utf-8", errors="replace")
+        cost = _COST_LINE.search(text)
+        if cost is None:
+            continue
+        plans.append((float(cost.group(1)), parse_plan(text)))
+    return plans
+
+
+# -- statistics from the log -------------------------------------------------------------
+
+_PER_SEARCH = {
+    "expanded": re.compile(r"\] Expanded (\d+) state\(s\)\."),
+    "generated": re.compile(r"\] Generated (\d+) state\(s\)\."),
+    "evaluated": re.compile(r"\] Evaluated (\d+) state\(s\)\."),
+    "reopened": re.compile(r"\] Reopened (\d+) state\(s\)\."),
+    "dead_ends": re.compile(r"\] Dead ends: (\d+) state\(s\)\."),
+    "search_time_s": re.compile(r"\] Search time: ([\d.]+)s"),
+}
+_SEARCH_END = re.compile(r"\] Total time: ([\d.]+)s")
+_PEAK_MEMORY = re.compile(r"^Peak memory: (\d+) KB")
+_TRANSLATE_DONE = re.compile(r"^Done! \[([\d.]+)s CPU, ([\d.]+)s wall-clock\]")
+_PLANNER_TIME = re.compile(r"Planner time: ([\d.]+)s")
+
+
+def parse_log(log: str) -> dict[str, int | float]:
+    """Read search statistics from a driver log, summed over the searches it ran.
+
+    Within one search process the last figure wins (an iterated search ends with its
+    cumulative statistics); figures of separate processes (portfolio components) add up.
+    Missing figures are left out rather than guessed.
+    """
+    totals: dict[str, int | float] = {}
+    current: dict[str, int | float] = {}
+
+    def commit() -> None:
+        for key, value in current.items():
+            totals[key] = totals.get(key, 0) + value
+        current.clear()
+
+    searches = 0
+    for line in log.splitlines():
+        for key, pattern in _PER_SEARCH.items():
+            m = pattern.search(line)
+            if m:
+                current[key] = float(m[1]) if key.endswith("_s") else int(m[1])
+                break
+        else:
+            if m := _SEARCH_END.search(line):
+                current["search_total_time_s"] = float(m.group(1))
+                commit()
+                searches += 1
+            elif m := _PEAK_MEMORY.search(line):
+                totals["peak_memory_kb"] = max(totals.get("peak_memory_kb", 0), int(m[1]))
+            elif m := _TRANSLATE_DONE.search(line):
+                totals["translate_time_s"] = float(m.group(2))
+            elif m := _PLANNER_TIME.search(line):
+                totals["planner_time_s"] = float(m.group(1))
+    commit()
+    if searches:
+        totals["searches"] = searches
+    return totals

@@ -1,0 +1,5 @@
+(define (problem roads-1) (:domain roads)
+  (:objects a b c - place)
+  (:init (at a) (toll a b) (road a c) (road c b) (= (total-cost) 0))
+  (:goal (at b))
+  (:metric minimize (total-cost)))
