@@ -21,7 +21,8 @@ Where a builtin fits, an error also inherits it, so callers may catch either::
         ├── LLMConfigError (ValueError) bad --llm spec, missing model file, wrong key, unknown model
         ├── LLMConnectionError          server unreachable, timeouts after retries
         ├── LLMResponseError            malformed server reply
-        ├── ContextOverflowError        prompt + max tokens exceed the context window
+        ├── ContextOverflowError        prompt + max tokens exceed the context window (exit 2)
+        ├── LogprobsUnavailableError (ValueError)  log-probabilities asked of a model without them
         └── CacheError
             ├── CacheMissError (KeyError)  replay-only mode and the call is not cached
             └── CacheCorruptError       the cache file is not a valid nsplan cache

@@ -9,7 +9,7 @@ from typing import TextIO
 
 from nsplan import __version__
 from nsplan.cli import generate_cmd, llm_cmd, solve_cmd, validate_cmd
-from nsplan.errors import InputError, LLMConfigError, NsplanError
+from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
 
 #: Exit codes shared by every command.
 EXIT_OK = 0
@@ -69,7 +69,7 @@ def main(
         return EXIT_BAD_INPUT
     try:
         return int(run(args, out, err))
-    except (InputError, LLMConfigError) as exc:
+    except (InputError, LLMConfigError, ContextOverflowError) as exc:
         print(f"nsplan: error: {exc}", file=err)
         return EXIT_BAD_INPUT
     except NsplanError as exc:

@@ -1,0 +1,87 @@
+"""The language-model layer: one interface, several backends, a persistent cache.
+
+::
+
+    from nsplan.llm import ChatMessage, LLMRequest, make_model, line_logprobs
+
+    model = make_model("embedded")          # or "gguf:PATH", "openai:MODEL", "hf:DIR"
+    done = model.complete(LLMRequest(messages=(ChatMessage("user", "Plan: ..."),), n=5))
+    for sample in done.samples:
+        for line in line_logprobs(sample):  # an action's weight is its line's log-probability
+            ...
+
+Wrap the model with ``CachedModel(model, LLMCache(path))`` to record and replay calls, and
+with ``UsageLedger().meter(model, "stage")`` to account for them per pipeline stage.
+Backends load lazily: nothing is loaded or contacted until the first ``complete``.
+"""
+
+from nsplan.llm.accounting import MeteredModel, StageUsage, UsageLedger
+from nsplan.llm.backend import LanguageModel
+from nsplan.llm.cache import CachedModel, CacheMode, CacheStats, LLMCache, request_key, sample_key
+from nsplan.llm.logprobs import (
+    LineLogprob,
+    frequency_logweights,
+    line_logprobs,
+    span_logprob,
+    span_tokens,
+)
+from nsplan.llm.spec import (
+    BACKENDS,
+    DEFAULT_SPEC,
+    ENV_LLM,
+    LLMSpec,
+    default_spec,
+    make_model,
+    parse_spec,
+)
+from nsplan.llm.types import (
+    ChatMessage,
+    Completion,
+    Fallback,
+    FinishReason,
+    Image,
+    LLMRequest,
+    ModelIdentity,
+    ModelInfo,
+    Sample,
+    Token,
+    Usage,
+    sample_seed,
+)
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_SPEC",
+    "ENV_LLM",
+    "CacheMode",
+    "CacheStats",
+    "CachedModel",
+    "ChatMessage",
+    "Completion",
+    "Fallback",
+    "FinishReason",
+    "Image",
+    "LLMCache",
+    "LLMRequest",
+    "LLMSpec",
+    "LanguageModel",
+    "LineLogprob",
+    "MeteredModel",
+    "ModelIdentity",
+    "ModelInfo",
+    "Sample",
+    "StageUsage",
+    "Token",
+    "Usage",
+    "UsageLedger",
+    "default_spec",
+    "frequency_logweights",
+    "line_logprobs",
+    "make_model",
+    "parse_spec",
+    "request_key",
+    "sample_key",
+    "sample_seed",
+    "span_logprob",
+    "span_tokens",
+]

@@ -1,0 +1,303 @@
+"""A local Hugging Face ``transformers`` causal LM, on CPU or GPU (the optional ``hf`` extra).
+
+Token log-probabilities are read from the model's own logits (a log-softmax at temperature 1,
+the same quantity llama.cpp and OpenAI report), so weights are comparable across backends.
+The decoding loop runs on NumPy arrays and takes the model as a step function, which keeps
+the sampling logic testable without torch; torch and transformers are imported on first use.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nsplan.errors import ConfigError, ContextOverflowError, LLMConfigError
+from nsplan.llm._align import RawToken
+from nsplan.llm._reply import ParsedChoice, build_sample
+from nsplan.llm.types import (
+    Completion,
+    FinishReason,
+    LLMRequest,
+    ModelIdentity,
+    ModelInfo,
+    Sample,
+    Usage,
+    merge_fallbacks,
+    sample_seed,
+)
+
+__all__ = ["HFConfig", "HFModel", "decode"]
+
+_WEIGHT_SUFFIXES = (".safetensors", ".bin", ".pt")
+_DEVICES = ("auto", "cpu", "cuda", "mps")
+_DTYPES = ("auto", "float32", "float16", "bfloat16")
+
+
+@dataclass(frozen=True, slots=True)
+class HFConfig:
+    """Where the model folder is and where to run it."""
+
+    path: Path
+    device: str = "auto"
+    dtype: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.device not in _DEVICES and not self.device.startswith("cuda:"):
+            raise ConfigError(f"device must be one of {', '.join(_DEVICES)} or cuda:N")
+        if self.dtype not in _DTYPES:
+            raise ConfigError(f"dtype must be one of {', '.join(_DTYPES)}")
+
+
+@dataclass(frozen=True, slots=True)
+class Decoded:
+    """One decoded sample: its text, its tokens and why it ended."""
+
+    text: str
+    tokens: tuple[RawToken, ...]
+    finish_reason: FinishReason
+
+
+def _log_softmax(logits: np.ndarray) -> np.ndarray:
+    shifted = logits.astype(np.float64) - np.max(logits)
+    return np.asarray(shifted - np.log(np.sum(np.exp(shifted))))
+
+
+def _choose(logits: np.ndarray, temperature: float, top_p: float, rng: np.random.Generator) -> int:
+    """Pick the next token: greedy at temperature 0, else temperature then nucleus (top_p)."""
+    if temperature == 0.0:
+        return int(np.argmax(logits))
+    probs = np.exp(_log_softmax(logits / temperature))
+    if top_p < 1.0:
+        order = np.argsort(-probs, kind="stable")
+        cumulative = np.cumsum(probs[order])
+        keep = order[: int(np.searchsorted(cumulative, top_p) + 1)]
+        mask = np.zeros_like(probs)
+        mask[keep] = probs[keep]
+        probs = mask
+    probs = probs / probs.sum()
+    return int(rng.choice(len(probs), p=probs))
+
+
+def decode(
+    step: Callable[[Sequence[int]], np.ndarray],
+    prompt_ids: Sequence[int],
+    detokenize: Callable[[Sequence[int]], str],
+    *,
+    max_tokens: int,
+    temperature: float,
+    top_p: float,
+    rng: np.random.Generator,
+    eos_ids: frozenset[int],
+    stop: Sequence[str] = (),
+) -> Decoded:
+    """Sample one continuation.
+
+    ``step(ids)`` feeds ``ids`` after everything fed before and returns the next-token logits.
+    End-of-sequence tokens and stop strings end the sample and are not part of it, as with
+    OpenAI-style servers.
+    """
+    logits = step(list(prompt_ids))
+    generated: list[int] = []
+    pieces: list[tuple[str, float]] = []
+    shown = ""
+    finish = FinishReason.LENGTH
+    for _ in range(max_tokens):
+        token = _choose(logits, temperature, top_p, rng)
+        logprob = float(_log_softmax(logits)[token])
+        if token in eos_ids:
+            finish = FinishReason.STOP
+            break
+        generated.append(token)
+        text = detokenize(generated)
+        if text.endswith("\ufffd"):  # a character split across tokens: wait for its end
+            pieces.append(("", logprob))
+        else:
+            pieces.append((text[len(shown) :], logprob))
+            shown = text
+        cut = _stop_at(shown, stop)
+        if cut is not None:
+            return Decoded(shown[:cut], _trim(pieces, cut), FinishReason.STOP)
+        if len(generated) < max_tokens:
+            logits = step([token])
+    else:
+        shown = detokenize(generated)
+    return Decoded(shown, _trim(pieces, len(shown)), finish)
+
+
+def _stop_at(text: str, stop: Sequence[str]) -> int | None:
+    hits = [i for i in (text.find(s) for s in stop) if i >= 0]
+    return min(hits) if hits else None
+
+
+def _trim(pieces: Sequence[tuple[str, float]], length: int) -> tuple[RawToken, ...]:
+    """Keep the tokens that make up the first ``length`` characters, cutting the last one."""
+    kept: list[RawToken] = []
+    pos = 0
+    for text, logprob in pieces:
+        if pos >= length and text:
+            break
+        piece = text[: max(0, length - pos)]
+        kept.append(RawToken(piece, logprob))
+        pos += len(text)
+    return tuple(kept)
+
+
+def _fingerprint(path: Path) -> tuple[tuple[str, str], ...]:
+    config = path / "config.json"
+    if not config.is_file():
+        raise LLMConfigError(f"{path} has no config.json: pass a Hugging Face model folder")
+    weights = sorted(
+        (p.name, p.stat().st_size) for p in path.iterdir() if p.suffix in _WEIGHT_SUFFIXES
+    )
+    if not weights:
+        raise LLMConfigError(f"{path} holds no weight files (*.safetensors, *.bin)")
+    digest = hashlib.sha256(config.read_bytes())
+    for name, size in weights:
+        digest.update(f"{name}:{size};".encode())
+    return (("config_and_weights", digest.hexdigest()),)
+
+
+class HFModel:
+    """A transformers causal LM loaded on first use."""
+
+    def __init__(self, config: HFConfig, *, clock: Callable[[], float] = time.perf_counter) -> None:
+        if not config.path.is_dir():
+            raise LLMConfigError(
+                f"model folder not found: {config.path} (pass --llm hf:DIR with a local "
+                "Hugging Face model folder; nsplan never downloads weights)"
+            )
+        self._config = config
+        self._clock = clock
+        self._identity = ModelIdentity("transformers", config.path.name, _fingerprint(config.path))
+        self._loaded: tuple[Any, Any, Any, str] | None = None  # torch, tokenizer, model, device
+        self._lock = threading.Lock()
+
+    @property
+    def identity(self) -> ModelIdentity:
+        """Return the folder name and a hash of its config and weight file sizes."""
+        return self._identity
+
+    def _load(self) -> tuple[Any, Any, Any, str]:
+        with self._lock:
+            if self._loaded is None:
+                try:
+                    import torch  # type: ignore[import-not-found, unused-ignore]
+                    import transformers  # type: ignore[import-not-found, unused-ignore]
+                except ImportError as exc:
+                    raise LLMConfigError(
+                        "the hf backend needs torch and transformers: pip install 'nsplan[hf]'"
+                    ) from exc
+                cfg = self._config
+                device = cfg.device
+                if device == "auto":
+                    device = "cuda" if torch.cuda.is_available() else "cpu"
+                # "auto" keeps transformers' default (float32), the safe choice on CPU.
+                kwargs: dict[str, Any] = {"local_files_only": True}
+                if cfg.dtype != "auto":
+                    kwargs["torch_dtype"] = getattr(torch, cfg.dtype)
+                try:
+                    tokenizer = transformers.AutoTokenizer.from_pretrained(
+                        cfg.path, local_files_only=True
+                    )
+                    model = transformers.AutoModelForCausalLM.from_pretrained(cfg.path, **kwargs)
+                except (OSError, ValueError) as exc:
+                    raise LLMConfigError(f"transformers could not load {cfg.path}: {exc}") from exc
+                model.to(device)
+                model.eval()
+                self._loaded = (torch, tokenizer, model, device)
+            return self._loaded
+
+    def close(self) -> None:
+        """Drop the model; the next call loads it again."""
+        with self._lock:
+            self._loaded = None
+
+    def _context_size(self, model: Any) -> int | None:
+        value = getattr(model.config, "max_position_embeddings", None)
+        return value if isinstance(value, int) else None
+
+    def info(self) -> ModelInfo:
+        """Describe the model (loads it)."""
+        _, _, model, device = self._load()
+        return ModelInfo(
+            backend="hf",
+            model=self._config.path.name,
+            context_size=self._context_size(model),
+            supports_logprobs=True,
+            supports_n=True,
+            multimodal=False,
+            details=(("path", str(self._config.path)), ("device", device)),
+        )
+
+    def complete(self, request: LLMRequest) -> Completion:
+        """Generate ``request.n`` samples, one decoding loop each."""
+        if request.images:
+            raise LLMConfigError("the hf backend takes no images; use a text-only request")
+        torch, tokenizer, model, device = self._load()
+        if request.is_chat:
+            messages = [{"role": m.role, "content": m.content} for m in request.messages]
+            encoded = tokenizer.apply_chat_template(
+                messages, add_generation_prompt=True, tokenize=True
+            )
+            # Some transformers versions return a BatchEncoding rather than a list of ids.
+            ids = encoded["input_ids"] if hasattr(encoded, "keys") else encoded
+            prompt_ids = [int(i) for i in ids]
+        else:
+            prompt_ids = list(tokenizer(request.prompt).input_ids)
+        context = self._context_size(model)
+        if context is not None and len(prompt_ids) + request.max_tokens > context:
+            raise ContextOverflowError(
+                f"the prompt ({len(prompt_ids)} tokens) plus max_tokens ({request.max_tokens}) "
+                f"exceed the context of {context} tokens: shorten the prompt or lower max_tokens"
+            )
+        eos = getattr(model.generation_config, "eos_token_id", None) or tokenizer.eos_token_id
+        eos_ids = frozenset(eos if isinstance(eos, list) else [eos] if eos is not None else [])
+
+        def detokenize(ids: Sequence[int]) -> str:
+            return str(tokenizer.decode(list(ids), skip_special_tokens=True))
+
+        start = self._clock()
+        samples: list[Sample] = []
+        for index in request.sample_indices:
+            past: list[Any] = [None]
+
+            def step(ids: Sequence[int], past: list[Any] = past) -> np.ndarray:
+                with torch.no_grad():
+                    out = model(
+                        input_ids=torch.tensor([list(ids)], device=device),
+                        past_key_values=past[0],
+                        use_cache=True,
+                    )
+                past[0] = out.past_key_values
+                return np.asarray(out.logits[0, -1].float().cpu().numpy())
+
+            seed = sample_seed(request.seed, index)
+            t0 = self._clock()
+            decoded = decode(
+                step,
+                prompt_ids,
+                detokenize,
+                max_tokens=request.max_tokens,
+                temperature=request.temperature,
+                top_p=request.top_p,
+                rng=np.random.default_rng(seed),
+                eos_ids=eos_ids,
+                stop=request.stop,
+            )
+            usage = Usage(len(prompt_ids), len(decoded.tokens), self._clock() - t0)
+            choice = ParsedChoice(index, decoded.text, decoded.tokens, decoded.finish_reason)
+            samples.append(build_sample(choice, index, usage))
+        frozen = tuple(samples)
+        total = Usage(
+            len(prompt_ids) * len(frozen),
+            sum(s.usage.completion_tokens for s in frozen),
+            self._clock() - start,
+        )
+        return Completion(frozen, total, self._config.path.name, merge_fallbacks(frozen))

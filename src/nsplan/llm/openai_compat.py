@@ -1,0 +1,437 @@
+"""Any OpenAI-compatible HTTP server through the official ``openai`` SDK.
+
+OpenAI itself, vLLM, SGLang, llama.cpp's server, Ollama and LiteLLM all speak this protocol,
+but not all of it: some refuse or ignore ``n > 1``, some never return log-probabilities. The
+backend detects both (from the server's error or from what the reply lacks), falls back to one
+request per sample and to samples without tokens, remembers that for later calls, and records
+it in ``Completion.fallbacks`` so that results say how their weights were obtained.
+
+Retries are ours, not the SDK's (its ``max_retries`` is set to 0), so that the clock, the sleep
+and the jitter are injected and tests run without waiting.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import re
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any, TypeVar
+
+from nsplan.errors import (
+    ConfigError,
+    ContextOverflowError,
+    LLMConfigError,
+    LLMConnectionError,
+    LLMResponseError,
+)
+from nsplan.llm._reply import build_sample, reply_choices, reply_usage
+from nsplan.llm.types import (
+    ChatMessage,
+    Completion,
+    Fallback,
+    LLMRequest,
+    ModelIdentity,
+    ModelInfo,
+    Sample,
+    Usage,
+    merge_fallbacks,
+    sample_seed,
+)
+
+__all__ = ["DEFAULT_OPENAI_BASE_URL", "OpenAICompatModel", "OpenAIConfig"]
+
+DEFAULT_OPENAI_BASE_URL = "https://api.openai.com/v1"
+# Servers word these refusals differently; these patterns cover OpenAI, vLLM, llama.cpp,
+# SGLang and LiteLLM messages seen in practice.
+_OVERFLOW = re.compile(
+    r"context[ _](length|window|size)|maximum context|exceeds? the (available )?context|"
+    r"too many tokens|prompt is too long|exceed_context",
+    re.IGNORECASE,
+)
+_MENTIONS_N = re.compile(r"(?<![\w.-])['\"`]?n['\"`]?(?![\w-])")
+_MENTIONS_LOGPROBS = re.compile(r"logprob", re.IGNORECASE)
+_CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True, slots=True)
+class OpenAIConfig:
+    """Where the server is, how long to wait, and how often to retry."""
+
+    model: str
+    base_url: str | None = None
+    api_key: str | None = None
+    timeout_s: float = 60.0
+    max_retries: int = 4
+    backoff_s: float = 0.5
+    max_backoff_s: float = 30.0
+    context_size: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.model:
+            raise LLMConfigError("openai backend needs a model name: --llm openai:MODEL")
+        if self.timeout_s <= 0:
+            raise ConfigError(f"timeout must be positive, not {self.timeout_s}")
+        if self.max_retries < 0:
+            raise ConfigError(f"retries must be >= 0, not {self.max_retries}")
+
+    @property
+    def url(self) -> str:
+        """Return the base URL in use (OpenAI's when none is given)."""
+        return (self.base_url or DEFAULT_OPENAI_BASE_URL).rstrip("/")
+
+
+class _Refused(Exception):
+    """The server refused a request because of a parameter we can do without."""
+
+    def __init__(self, param: str, error: Exception) -> None:
+        super().__init__(param)
+        self.param = param
+        self.error = error  # the typed error to raise if there is nothing to fall back from
+
+
+class OpenAICompatModel:
+    """A model behind an OpenAI-compatible endpoint; no connection is made until first use."""
+
+    def __init__(
+        self,
+        config: OpenAIConfig,
+        *,
+        sleep: Callable[[float], None] = time.sleep,
+        clock: Callable[[], float] = time.perf_counter,
+        rng: random.Random | None = None,
+    ) -> None:
+        self._config = config
+        self._sleep = sleep
+        self._clock = clock
+        self._rng = rng if rng is not None else random.Random(0)
+        self._client: Any = None
+        self._lock = threading.Lock()
+        # What the server turned out to support: None until a reply or an error tells.
+        self._native_n: bool | None = None
+        self._logprobs: bool | None = None
+        self._identity = ModelIdentity("openai", config.model, (("base_url", config.url),))
+
+    @property
+    def identity(self) -> ModelIdentity:
+        """Return the model name and the server URL."""
+        return self._identity
+
+    @property
+    def config(self) -> OpenAIConfig:
+        """Return the connection settings."""
+        return self._config
+
+    def _get_client(self) -> Any:
+        with self._lock:
+            if self._client is None:
+                import openai
+
+                key = self._config.api_key
+                if not key:
+                    if self._config.base_url is None:
+                        raise LLMConfigError(
+                            "no API key for OpenAI: set OPENAI_API_KEY, or point --llm-base-url "
+                            "(or OPENAI_BASE_URL) at a local OpenAI-compatible server"
+                        )
+                    key = "not-needed"  # local servers ignore it; the SDK wants one
+                self._client = openai.OpenAI(
+                    api_key=key,
+                    base_url=self._config.url,
+                    timeout=self._config.timeout_s,
+                    max_retries=0,
+                )
+            return self._client
+
+    def close(self) -> None:
+        """Close the HTTP connection pool."""
+        with self._lock:
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+
+    # -- requests -------------------------------------------------------------------------
+
+    def complete(self, request: LLMRequest) -> Completion:
+        """Return ``request.n`` samples, falling back where the server falls short."""
+        start = self._clock()
+        pending = list(request.sample_indices)
+        samples: list[Sample] = []
+        prompt_tokens = completion_tokens = 0
+        want_logprobs = self._logprobs is not False
+        while pending:
+            batch = len(pending) if self._native_n is not False else 1
+            try:
+                reply, elapsed = self._generate(request, batch, pending[0], want_logprobs)
+            except _Refused as refused:
+                if refused.param == "n" and batch > 1:
+                    self._native_n = False
+                    continue
+                if refused.param == "logprobs" and want_logprobs:
+                    self._logprobs = want_logprobs = False
+                    continue
+                raise refused.error from refused.error.__cause__
+            choices = reply_choices(reply, chat=request.is_chat, source=self._config.url)
+            if batch > 1:
+                self._native_n = len(choices) >= batch
+            choices = choices[:batch]
+            if want_logprobs and any(c.tokens for c in choices):
+                self._logprobs = True
+            p_tok, c_tok = reply_usage(reply)
+            prompt_tokens += p_tok or 0
+            completion_tokens += c_tok or 0
+            for choice, index in zip(choices, pending, strict=False):
+                n_out = len(choice.tokens) if choice.tokens else (c_tok or 0) // len(choices)
+                usage = Usage(p_tok or 0, n_out, elapsed / len(choices))
+                samples.append(build_sample(choice, index, usage))
+            pending = pending[len(choices) :]
+        if request.n > 1 and self._native_n is False:
+            # Marked on every sample, so a completion rebuilt from the cache says so too.
+            samples = [_with_fallback(s, Fallback.N_SEPARATE_REQUESTS) for s in samples]
+        frozen = tuple(samples)
+        usage = Usage(prompt_tokens, completion_tokens, self._clock() - start)
+        return Completion(frozen, usage, self._config.model, merge_fallbacks(frozen))
+
+    def _generate(
+        self, request: LLMRequest, n: int, first_index: int, logprobs: bool
+    ) -> tuple[dict[str, Any], float]:
+        """Send one generation request; return the parsed JSON reply and its wall time."""
+        client = self._get_client()
+        kwargs: dict[str, Any] = {
+            "model": self._config.model,
+            "temperature": request.temperature,
+            "top_p": request.top_p,
+            "max_tokens": request.max_tokens,
+        }
+        if n > 1:
+            kwargs["n"] = n
+        seed = sample_seed(request.seed, first_index)
+        if seed is not None:
+            kwargs["seed"] = seed
+        if request.stop:
+            kwargs["stop"] = list(request.stop)
+        if request.is_chat:
+            kwargs["messages"] = [m.to_openai() for m in request.messages]
+            if logprobs:
+                kwargs["logprobs"] = True
+                kwargs["top_logprobs"] = 1
+            create = client.chat.completions.with_raw_response.create
+        else:
+            kwargs["prompt"] = request.prompt
+            if logprobs:
+                kwargs["logprobs"] = 1
+            create = client.completions.with_raw_response.create
+        start = self._clock()
+        raw = self._with_retries(lambda: create(**kwargs), refusable=True)
+        elapsed = self._clock() - start
+        return self._json(raw), elapsed
+
+    def _json(self, raw: Any) -> dict[str, Any]:
+        text = raw.text
+        try:
+            data = json.loads(text)
+        except ValueError:
+            preview = text[:200] + ("..." if len(text) > 200 else "")
+            raise LLMResponseError(
+                f"the server at {self._config.url} sent a reply that is not JSON: {preview!r}"
+            ) from None
+        if not isinstance(data, dict):
+            raise LLMResponseError(
+                f"the server at {self._config.url} sent JSON that is not an object"
+            )
+        return data
+
+    def _with_retries(self, call: Callable[[], T], *, refusable: bool = False) -> T:
+        """Run ``call``, retrying timeouts, connection errors, 408/409/429 and 5xx with backoff."""
+        import openai
+
+        attempts = self._config.max_retries + 1
+        for attempt in range(attempts):
+            try:
+                return call()
+            except (openai.APIConnectionError, openai.RateLimitError) as exc:
+                failure: Exception = exc
+            except openai.APIStatusError as exc:
+                if exc.status_code in (408, 409) or exc.status_code >= 500:
+                    failure = exc
+                else:
+                    raise self._status_error(exc, refusable) from exc
+            if attempt + 1 < attempts:
+                self._sleep(self._delay(attempt, failure))
+        raise self._exhausted(failure, attempts) from failure
+        # (the loop always returns or raises)
+
+    def _delay(self, attempt: int, failure: Exception) -> float:
+        """Wait as the server asks (Retry-After), else exponentially with jitter."""
+        response = getattr(failure, "response", None)
+        headers = getattr(response, "headers", None) or {}
+        for name, scale in (("retry-after-ms", 0.001), ("retry-after", 1.0)):
+            value = headers.get(name) if hasattr(headers, "get") else None
+            if value is not None:
+                try:
+                    return min(max(float(value) * scale, 0.0), self._config.max_backoff_s)
+                except ValueError:
+                    pass
+        base = self._config.backoff_s * float(1 << attempt)
+        return min(base * (0.5 + self._rng.random()), self._config.max_backoff_s)
+
+    def _exhausted(self, failure: Exception, attempts: int) -> Exception:
+        import openai
+
+        url = self._config.url
+        if isinstance(failure, openai.APITimeoutError):
+            return LLMConnectionError(
+                f"the model server at {url} did not answer within {self._config.timeout_s:g} s "
+                f"({attempts} attempts): raise the timeout (--llm 'openai:MODEL?timeout=120') "
+                "or check the server"
+            )
+        if isinstance(failure, openai.APIConnectionError):
+            return LLMConnectionError(
+                f"cannot reach the model server at {url} ({attempts} attempts: {failure}): start "
+                "it, or fix --llm-base-url / OPENAI_BASE_URL"
+            )
+        status = getattr(failure, "status_code", "?")
+        return LLMConnectionError(
+            f"the model server at {url} kept answering HTTP {status} ({attempts} attempts): "
+            f"{_server_message(failure)}"
+        )
+
+    def _status_error(self, exc: Any, refusable: bool) -> Exception:
+        """Map a non-retryable HTTP error onto a typed error (or a refusal to fall back from)."""
+        import openai
+
+        url, model, message = self._config.url, self._config.model, _server_message(exc)
+        if isinstance(exc, openai.AuthenticationError | openai.PermissionDeniedError):
+            return LLMConfigError(
+                f"the model server at {url} refused the API key (HTTP {exc.status_code}: "
+                f"{message}): set OPENAI_API_KEY to a valid key"
+            )
+        if isinstance(exc, openai.NotFoundError):
+            return LLMConfigError(
+                f"the server at {url} does not know model {model!r} or has no such endpoint "
+                f"(HTTP 404: {message}): fix --llm openai:MODEL, or the base URL "
+                "(it often ends in /v1)"
+            )
+        if exc.status_code in (400, 413, 422):
+            if _OVERFLOW.search(message):
+                return ContextOverflowError(
+                    f"{model} at {url}: the prompt plus max_tokens exceed the model's context "
+                    f"({message}): shorten the prompt or lower --max-tokens"
+                )
+            rejected = LLMConfigError(
+                f"the server at {url} rejected the request for {model}: {message}"
+            )
+            rejected.__cause__ = exc
+            refused = _refused_param(_error_param(exc), message) if refusable else None
+            if refused is not None:
+                return _Refused(refused, rejected)
+            return rejected
+        return LLMResponseError(
+            f"the server at {url} answered HTTP {exc.status_code} for {model}: {message}"
+        )
+
+    # -- description ----------------------------------------------------------------------
+
+    def info(self) -> ModelInfo:
+        """Describe the model, probing the server with a one-token request for n and logprobs."""
+        client = self._get_client()
+        details: list[tuple[str, str]] = [("base_url", self._config.url)]
+        context = self._config.context_size
+        entry = self._model_entry(client)
+        if entry is None:
+            details.append(("listed_by_server", "unknown (no /models endpoint)"))
+        elif not entry:
+            details.append(("listed_by_server", "no"))
+        else:
+            details.append(("listed_by_server", "yes"))
+            if context is None:
+                context = _context_from_entry(entry)
+        probe = LLMRequest(
+            messages=(ChatMessage("user", "Say OK."),), n=2, max_tokens=1, temperature=1.0
+        )
+        self.complete(probe)
+        details.append(("n_strategy", "native n" if self._native_n else "one request per sample"))
+        return ModelInfo(
+            backend="openai",
+            model=self._config.model,
+            context_size=context,
+            supports_logprobs=bool(self._logprobs),
+            supports_n=bool(self._native_n),
+            multimodal=None,
+            details=tuple(details),
+        )
+
+    def _model_entry(self, client: Any) -> dict[str, Any] | None:
+        """Return this model's /models entry, {} if it is not listed, None if no listing."""
+        import openai
+
+        try:
+            raw = self._with_retries(lambda: client.models.with_raw_response.list())
+        except LLMConfigError as exc:
+            if isinstance(exc.__cause__, openai.NotFoundError):
+                return None
+            raise
+        except LLMResponseError:
+            return None
+        try:
+            data = json.loads(raw.text)
+        except ValueError:
+            return None
+        entries = data.get("data") if isinstance(data, Mapping) else None
+        if not isinstance(entries, list):
+            return None
+        for item in entries:
+            if isinstance(item, dict) and item.get("id") == self._config.model:
+                return item
+        return {}
+
+
+def _with_fallback(sample: Sample, fallback: Fallback) -> Sample:
+    found = set(sample.fallbacks) | {fallback}
+    return replace(sample, fallbacks=tuple(f for f in Fallback if f in found))
+
+
+def _refused_param(param: str | None, message: str) -> str | None:
+    """Name the parameter a 400 blames, if it is one we can do without ("n" or "logprobs")."""
+    if param == "n":
+        return "n"
+    if (param or "").endswith("logprobs") or _MENTIONS_LOGPROBS.search(message):
+        return "logprobs"
+    if param is None and _MENTIONS_N.search(message):
+        return "n"
+    return None
+
+
+def _context_from_entry(entry: Mapping[str, Any]) -> int | None:
+    for key in _CONTEXT_KEYS:
+        value = entry.get(key)
+        if isinstance(value, int) and value > 0:
+            return value
+    meta = entry.get("meta")
+    if isinstance(meta, Mapping) and isinstance(meta.get("n_ctx"), int):
+        return int(meta["n_ctx"])
+    return None
+
+
+def _error_body(exc: Any) -> Mapping[str, Any]:
+    body = getattr(exc, "body", None)
+    if isinstance(body, Mapping) and isinstance(body.get("error"), Mapping):
+        return body["error"]  # type: ignore[no-any-return]
+    return body if isinstance(body, Mapping) else {}
+
+
+def _error_param(exc: Any) -> str | None:
+    param = _error_body(exc).get("param")
+    return param if isinstance(param, str) else None
+
+
+def _server_message(exc: Any) -> str:
+    message = _error_body(exc).get("message")
+    if isinstance(message, str) and message:
+        return message
+    return str(getattr(exc, "message", exc))

@@ -1,0 +1,394 @@
+"""The values that cross the language-model interface: requests, samples, tokens, usage.
+
+Everything here is a frozen dataclass with tuple fields, so a request can be hashed into a
+cache key and a completion can be shared between threads without copying.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import math
+import mimetypes
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+from nsplan.errors import ConfigError, LLMResponseError
+
+__all__ = [
+    "ChatMessage",
+    "Completion",
+    "Fallback",
+    "FinishReason",
+    "Image",
+    "LLMRequest",
+    "ModelIdentity",
+    "ModelInfo",
+    "Sample",
+    "Token",
+    "Usage",
+    "sample_seed",
+]
+
+_ROLES = frozenset({"system", "user", "assistant"})
+
+
+class FinishReason(StrEnum):
+    """Why a sample ended: a stop string or end-of-turn, the token limit, or something else."""
+
+    STOP = "stop"
+    LENGTH = "length"
+    CONTENT_FILTER = "content_filter"
+    OTHER = "other"
+
+    @classmethod
+    def parse(cls, value: object) -> FinishReason:
+        """Map a server's finish reason onto ours; unknown reasons become OTHER."""
+        if value in ("stop", "eos", "end_turn", "stop_sequence"):
+            return cls.STOP
+        if value in ("length", "max_tokens"):
+            return cls.LENGTH
+        if value == "content_filter":
+            return cls.CONTENT_FILTER
+        return cls.OTHER
+
+
+class Fallback(StrEnum):
+    """A way a backend fell short of the request, recorded so results stay honest."""
+
+    #: The server refused or ignored ``n > 1``: the samples came from separate requests.
+    N_SEPARATE_REQUESTS = "n_separate_requests"
+    #: The server returned no log-probabilities: weights must come from sample frequencies.
+    NO_LOGPROBS = "no_logprobs"
+    #: The token texts did not spell the sample text exactly; offsets were aligned by diff.
+    APPROXIMATE_OFFSETS = "approximate_offsets"
+
+
+@dataclass(frozen=True, slots=True)
+class Image:
+    """An image attached to a chat message, for multimodal models."""
+
+    data: bytes
+    mime_type: str = "image/png"
+
+    @classmethod
+    def from_path(cls, path: str | Path) -> Image:
+        """Read an image file, guessing its MIME type from the suffix."""
+        p = Path(path)
+        try:
+            data = p.read_bytes()
+        except OSError as exc:
+            raise ConfigError(f"cannot read image {p}: {exc.strerror or exc}") from exc
+        mime = mimetypes.guess_type(p.name)[0] or "application/octet-stream"
+        return cls(data=data, mime_type=mime)
+
+    @property
+    def digest(self) -> str:
+        """Return a sha256 of the bytes: cache keys hold this, not the whole image."""
+        return hashlib.sha256(self.data).hexdigest()
+
+    def data_url(self) -> str:
+        """Return the image as a ``data:`` URL, the form OpenAI-style servers accept."""
+        return f"data:{self.mime_type};base64,{base64.b64encode(self.data).decode('ascii')}"
+
+
+@dataclass(frozen=True, slots=True)
+class ChatMessage:
+    """One chat turn; ``images`` are sent after the text for multimodal models."""
+
+    role: str
+    content: str
+    images: tuple[Image, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.role not in _ROLES:
+            raise ConfigError(f"chat role must be one of {sorted(_ROLES)}, not {self.role!r}")
+
+    def to_openai(self) -> dict[str, Any]:
+        """Return the OpenAI wire form: plain content, or text and image parts."""
+        if not self.images:
+            return {"role": self.role, "content": self.content}
+        parts: list[dict[str, Any]] = [{"type": "text", "text": self.content}]
+        parts.extend(
+            {"type": "image_url", "image_url": {"url": im.data_url()}} for im in self.images
+        )
+        return {"role": self.role, "content": parts}
+
+    def cache_form(self) -> dict[str, Any]:
+        """Return a JSON-able form naming images by digest, for hashing."""
+        form: dict[str, Any] = {"role": self.role, "content": self.content}
+        if self.images:
+            form["images"] = [f"{im.mime_type}:{im.digest}" for im in self.images]
+        return form
+
+
+@dataclass(frozen=True, slots=True)
+class LLMRequest:
+    """One model call: either chat ``messages`` or a raw ``prompt``, and how to sample.
+
+    Sample ``i`` of a request is drawn with the seed ``sample_seed(seed, i)``, so sample ``i``
+    does not depend on ``n``: asking for 5 samples after asking for 3 reuses the first 3 from
+    the cache. ``first_sample`` lets the cache ask a backend for samples ``k..k+n-1`` only.
+    """
+
+    messages: tuple[ChatMessage, ...] = ()
+    prompt: str | None = None
+    n: int = 1
+    temperature: float = 1.0
+    top_p: float = 1.0
+    seed: int | None = 0
+    max_tokens: int = 256
+    stop: tuple[str, ...] = ()
+    first_sample: int = 0
+
+    def __post_init__(self) -> None:
+        if (self.prompt is None) == (not self.messages):
+            raise ConfigError("a request needs exactly one of chat messages or a raw prompt")
+        if isinstance(self.messages, list) or isinstance(self.stop, list):
+            raise ConfigError("messages and stop must be tuples (requests are hashable values)")
+        if self.n < 1:
+            raise ConfigError(f"n must be at least 1, not {self.n}")
+        if self.first_sample < 0:
+            raise ConfigError(f"first_sample must be >= 0, not {self.first_sample}")
+        if not (math.isfinite(self.temperature) and 0.0 <= self.temperature <= 10.0):
+            raise ConfigError(f"temperature must be in [0, 10], not {self.temperature}")
+        if not (math.isfinite(self.top_p) and 0.0 < self.top_p <= 1.0):
+            raise ConfigError(f"top_p must be in (0, 1], not {self.top_p}")
+        if self.max_tokens < 1:
+            raise ConfigError(f"max_tokens must be at least 1, not {self.max_tokens}")
+        if any(not s for s in self.stop):
+            raise ConfigError("stop strings must be non-empty")
+
+    @property
+    def is_chat(self) -> bool:
+        """Return True for a chat request, False for a raw-prompt completion."""
+        return self.prompt is None
+
+    @property
+    def images(self) -> tuple[Image, ...]:
+        """Return every image attached to any message."""
+        return tuple(im for m in self.messages for im in m.images)
+
+    @property
+    def sample_indices(self) -> range:
+        """Return the global indices of the samples this request asks for."""
+        return range(self.first_sample, self.first_sample + self.n)
+
+    def with_samples(self, first_sample: int, n: int) -> LLMRequest:
+        """Return the same request asking for samples ``first_sample .. first_sample+n-1``."""
+        return replace(self, first_sample=first_sample, n=n)
+
+    def cache_form(self) -> dict[str, Any]:
+        """Return every field that shapes a sample's distribution, as JSON-able data.
+
+        ``n`` and ``first_sample`` are left out on purpose: the sample index is hashed
+        separately, and the samples of a request are independent draws.
+        """
+        return {
+            "kind": "chat" if self.is_chat else "prompt",
+            "messages": [m.cache_form() for m in self.messages],
+            "prompt": self.prompt,
+            "temperature": self.temperature,
+            "top_p": self.top_p,
+            "seed": self.seed,
+            "max_tokens": self.max_tokens,
+            "stop": list(self.stop),
+        }
+
+
+def sample_seed(seed: int | None, index: int) -> int | None:
+    """Derive sample ``index``'s seed from the request seed; None stays unseeded.
+
+    A hash rather than ``seed + index`` so that sample 1 of seed 0 is not sample 0 of seed 1.
+    Kept below 2**31 because some servers reject seeds that do not fit a signed int32.
+    """
+    if seed is None:
+        return None
+    digest = hashlib.sha256(f"nsplan-sample:{seed}:{index}".encode()).digest()
+    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+
+
+@dataclass(frozen=True, slots=True)
+class Token:
+    """One generated token: its text, its log-probability, and where it starts in the sample.
+
+    The tokens of a sample tile its text: ``offset`` of each token is the end of the one before,
+    and ``sample.text[t.offset : t.end] == t.text``. A token that produced only part of a
+    multi-byte character has empty text; its bytes belong to the next token's character.
+    """
+
+    text: str
+    logprob: float
+    offset: int
+
+    @property
+    def end(self) -> int:
+        """Return the offset just past this token's text."""
+        return self.offset + len(self.text)
+
+
+@dataclass(frozen=True, slots=True)
+class Usage:
+    """What a call consumed: prompt and completion tokens, and wall time in the model."""
+
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    wall_time_s: float = 0.0
+
+    def __add__(self, other: Usage) -> Usage:
+        return Usage(
+            self.prompt_tokens + other.prompt_tokens,
+            self.completion_tokens + other.completion_tokens,
+            self.wall_time_s + other.wall_time_s,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {
+            "prompt_tokens": self.prompt_tokens,
+            "completion_tokens": self.completion_tokens,
+            "wall_time_s": self.wall_time_s,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Usage:
+        """Rebuild from ``to_dict`` output."""
+        return cls(
+            int(data["prompt_tokens"]), int(data["completion_tokens"]), float(data["wall_time_s"])
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Sample:
+    """One sampled continuation.
+
+    ``usage`` is what this sample cost when it was generated (its share of the call's wall
+    time); ``cached`` says whether it came from the cache this time. ``tokens`` is empty when
+    the backend gave no log-probabilities (see ``fallbacks``).
+    """
+
+    index: int
+    text: str
+    tokens: tuple[Token, ...]
+    finish_reason: FinishReason
+    usage: Usage = field(default_factory=Usage)
+    fallbacks: tuple[Fallback, ...] = ()
+    cached: bool = False
+
+    @property
+    def has_logprobs(self) -> bool:
+        """Return True when token log-probabilities are available for this sample."""
+        return Fallback.NO_LOGPROBS not in self.fallbacks and (bool(self.tokens) or not self.text)
+
+    @property
+    def logprob(self) -> float:
+        """Return the log-probability of the whole sample (the sum over its tokens)."""
+        return math.fsum(t.logprob for t in self.tokens)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a compact JSON-able form (tokens as ``[text, logprob, offset]`` triples)."""
+        return {
+            "index": self.index,
+            "text": self.text,
+            "tokens": [[t.text, t.logprob, t.offset] for t in self.tokens],
+            "finish_reason": self.finish_reason.value,
+            "usage": self.usage.to_dict(),
+            "fallbacks": [f.value for f in self.fallbacks],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, cached: bool = False) -> Sample:
+        """Rebuild from ``to_dict`` output; raises LLMResponseError if it is not that shape."""
+        try:
+            tokens = tuple(Token(str(t), float(lp), int(o)) for t, lp, o in data["tokens"])
+            return cls(
+                index=int(data["index"]),
+                text=str(data["text"]),
+                tokens=tokens,
+                finish_reason=FinishReason(data["finish_reason"]),
+                usage=Usage.from_dict(data["usage"]),
+                fallbacks=tuple(Fallback(f) for f in data["fallbacks"]),
+                cached=cached,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise LLMResponseError(f"not a stored sample: {exc}") from exc
+
+
+@dataclass(frozen=True, slots=True)
+class Completion:
+    """The answer to one request: its samples, in index order.
+
+    ``usage`` is what this call consumed from the model now: a full cache hit costs no tokens
+    and only the lookup time. Each sample keeps the usage it had when it was generated.
+    """
+
+    samples: tuple[Sample, ...]
+    usage: Usage
+    model: str
+    fallbacks: tuple[Fallback, ...] = ()
+    cached_samples: int = 0
+
+    @property
+    def texts(self) -> tuple[str, ...]:
+        """Return the sample texts, in order."""
+        return tuple(s.text for s in self.samples)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {
+            "model": self.model,
+            "usage": self.usage.to_dict(),
+            "fallbacks": [f.value for f in self.fallbacks],
+            "cached_samples": self.cached_samples,
+            "samples": [s.to_dict() | {"cached": s.cached} for s in self.samples],
+        }
+
+
+def merge_fallbacks(samples: tuple[Sample, ...], *extra: Fallback) -> tuple[Fallback, ...]:
+    """Return the union of the samples' fallbacks and ``extra``, in a stable order."""
+    seen = {f for s in samples for f in s.fallbacks} | set(extra)
+    return tuple(f for f in Fallback if f in seen)
+
+
+@dataclass(frozen=True, slots=True)
+class ModelIdentity:
+    """What makes two models the same for the cache, computed without loading the model.
+
+    ``fingerprint`` holds whatever pins the weights down (file size and a hash of its ends,
+    a server URL): a different model must not answer from another model's cache entries.
+    """
+
+    backend: str
+    model: str
+    fingerprint: tuple[tuple[str, str], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {"backend": self.backend, "model": self.model, "fingerprint": dict(self.fingerprint)}
+
+
+@dataclass(frozen=True, slots=True)
+class ModelInfo:
+    """What ``nsplan llm info`` reports; None means the backend cannot tell."""
+
+    backend: str
+    model: str
+    context_size: int | None
+    supports_logprobs: bool | None
+    supports_n: bool | None
+    multimodal: bool | None = False
+    details: tuple[tuple[str, str], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {
+            "backend": self.backend,
+            "model": self.model,
+            "context_size": self.context_size,
+            "supports_logprobs": self.supports_logprobs,
+            "supports_n": self.supports_n,
+            "multimodal": self.multimodal,
+            "details": dict(self.details),
+        }

@@ -1,0 +1,276 @@
+"""The OpenAI-compatible backend against a real HTTP server on 127.0.0.1 (stub or llama.cpp)."""
+
+from __future__ import annotations
+
+import random
+import time
+from collections.abc import Callable
+
+import pytest
+
+from llm.llm_stub import StubServer, free_port
+from nsplan.errors import (
+    ContextOverflowError,
+    LLMConfigError,
+    LLMConnectionError,
+    LLMResponseError,
+)
+from nsplan.llm import (
+    CachedModel,
+    ChatMessage,
+    Fallback,
+    LLMCache,
+    LLMRequest,
+    line_logprobs,
+    make_model,
+)
+from nsplan.llm.openai_compat import OpenAICompatModel, OpenAIConfig
+
+StubFactory = Callable[..., StubServer]
+CHAT = LLMRequest(messages=(ChatMessage("user", "Plan the blocks."),), n=3, temperature=0.8)
+RAW = LLMRequest(prompt="(define (problem p)", n=2, temperature=0.8)
+
+
+def _model(
+    url: str, sleeps: list[float] | None = None, *, model: str = "stub-model", **kw: object
+) -> OpenAICompatModel:
+    record = sleeps if sleeps is not None else []
+    settings: dict[str, object] = {"timeout_s": 5.0, "backoff_s": 0.5} | kw
+    config = OpenAIConfig(model=model, base_url=url, **settings)  # type: ignore[arg-type]
+    return OpenAICompatModel(config, sleep=record.append, rng=random.Random(1))
+
+
+def _tiles(text: str, tokens: tuple) -> bool:  # type: ignore[type-arg]
+    pos = 0
+    for t in tokens:
+        if t.offset != pos or text[t.offset : t.end] != t.text:
+            return False
+        pos = t.end
+    return pos == len(text)
+
+
+def test_chat_with_native_n_and_logprobs(stub: StubFactory) -> None:
+    """n samples come back in one request, each with tiled, finite, non-positive logprobs."""
+    server = stub()
+    model = _model(server.url)
+    done = model.complete(CHAT)
+    assert len(done.samples) == 3 and done.fallbacks == ()
+    assert [s.index for s in done.samples] == [0, 1, 2]
+    for sample in done.samples:
+        assert sample.tokens and _tiles(sample.text, sample.tokens)
+        assert all(t.logprob <= 0 for t in sample.tokens)
+        assert line_logprobs(sample)
+    bodies = server.seen.generation_bodies()
+    assert len(bodies) == 1
+    assert bodies[0]["n"] == 3 and bodies[0]["logprobs"] is True and bodies[0]["top_logprobs"] == 1
+    assert done.usage.prompt_tokens == 7
+    model.close()
+
+
+def test_raw_completion_reads_legacy_logprob_arrays(stub: StubFactory) -> None:
+    """The completions endpoint's tokens/token_logprobs arrays become tiled tokens."""
+    server = stub()
+    done = _model(server.url).complete(RAW)
+    assert len(done.samples) == 2 and done.fallbacks == ()
+    assert all(_tiles(s.text, s.tokens) and s.tokens for s in done.samples)
+    body = server.seen.generation_bodies()[0]
+    assert body["prompt"] == RAW.prompt and body["logprobs"] == 1
+
+
+def test_seeded_requests_are_reproducible(stub: StubFactory) -> None:
+    """The same request sends the same per-sample seeds, so a seeded server repeats itself."""
+    server = stub()
+    model = _model(server.url)
+    assert model.complete(CHAT).texts == model.complete(CHAT).texts
+
+
+def test_server_refusing_n_falls_back_to_separate_requests(stub: StubFactory) -> None:
+    """A 400 naming 'n' makes the backend send one request per sample, and say so."""
+    server = stub(refuse_n=True)
+    model = _model(server.url)
+    done = model.complete(CHAT)
+    assert len(done.samples) == 3
+    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
+    assert all(Fallback.N_SEPARATE_REQUESTS in s.fallbacks for s in done.samples)
+    bodies = server.seen.generation_bodies()
+    assert [b.get("n") for b in bodies] == [3, None, None, None]
+    assert len({b.get("seed") for b in bodies[1:]}) == 3  # each sample its own seed
+    # The refusal is remembered: the next call goes straight to separate requests.
+    model.complete(CHAT)
+    assert len(server.seen.generation_bodies()) == 7
+
+
+def test_refusal_worded_like_llama_cpp_is_detected(stub: StubFactory) -> None:
+    """llama.cpp's "Field 'n': Value must be between 1 <= value <= 1" counts as refusing n."""
+    message = "Field 'n': Value must be between 1 <= value <= 1, but got 3"
+    server = stub(refuse_n=True, refuse_n_message=message, refuse_n_param=None)
+    done = _model(server.url).complete(CHAT)
+    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
+
+
+def test_server_ignoring_n_is_detected_from_the_reply(stub: StubFactory) -> None:
+    """A server that silently returns one choice for n=3 gets the other two asked separately."""
+    server = stub(ignore_n=True)
+    done = _model(server.url).complete(CHAT)
+    assert len(done.samples) == 3 and len(set(done.texts)) >= 2
+    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
+    assert len(server.seen.generation_bodies()) == 3
+
+
+def test_reply_without_logprobs_is_recorded(stub: StubFactory) -> None:
+    """Samples without logprobs have no tokens and carry the no_logprobs fallback."""
+    server = stub(omit_logprobs=True)
+    done = _model(server.url).complete(CHAT)
+    assert Fallback.NO_LOGPROBS in done.fallbacks
+    assert all(not s.tokens and not s.has_logprobs for s in done.samples)
+
+
+def test_server_refusing_logprobs_falls_back(stub: StubFactory) -> None:
+    """A 400 about logprobs makes the backend ask again without them, and say so."""
+    server = stub(refuse_logprobs=True)
+    model = _model(server.url)
+    done = model.complete(CHAT)
+    assert len(done.samples) == 3 and Fallback.NO_LOGPROBS in done.fallbacks
+    bodies = server.seen.generation_bodies()
+    assert bodies[0].get("logprobs") is True and "logprobs" not in bodies[-1]
+
+
+def test_rate_limits_are_retried_with_backoff(stub: StubFactory, sleeps: list[float]) -> None:
+    """429s are retried with growing, jittered delays, then the call succeeds."""
+    server = stub(fail_first=3, fail_status=429)
+    done = _model(server.url, sleeps).complete(CHAT)
+    assert len(done.samples) == 3
+    assert len(sleeps) == 3
+    assert 0.25 <= sleeps[0] <= 0.75 and 1.0 <= sleeps[2] <= 3.0
+    assert len(server.seen.generation_bodies()) == 4
+
+
+def test_retry_after_header_is_honoured(stub: StubFactory, sleeps: list[float]) -> None:
+    """A Retry-After header sets the delay."""
+    server = stub(fail_first=1, fail_status=503, retry_after="2")
+    _model(server.url, sleeps).complete(CHAT)
+    assert sleeps == [2.0]
+
+
+def test_persistent_5xx_ends_in_a_connection_error(stub: StubFactory, sleeps: list[float]) -> None:
+    """A server that keeps failing raises LLMConnectionError after the retries."""
+    server = stub(fail_first=100, fail_status=500)
+    with pytest.raises(LLMConnectionError, match="HTTP 500"):
+        _model(server.url, sleeps, max_retries=2).complete(CHAT)
+    assert len(sleeps) == 2 and len(server.seen.generation_bodies()) == 3
+
+
+def test_malformed_json_is_a_response_error(stub: StubFactory) -> None:
+    """A 200 whose body is not JSON raises LLMResponseError."""
+    server = stub(malformed=True)
+    with pytest.raises(LLMResponseError, match="not JSON"):
+        _model(server.url).complete(CHAT)
+
+
+def test_reply_without_choices_is_a_response_error(stub: StubFactory) -> None:
+    """A JSON reply without choices raises LLMResponseError."""
+    server = stub(no_choices=True)
+    with pytest.raises(LLMResponseError, match="choices"):
+        _model(server.url).complete(CHAT)
+
+
+def test_wrong_key_is_a_config_error(stub: StubFactory) -> None:
+    """HTTP 401 names the API key as the thing to fix."""
+    server = stub(status=401)
+    with pytest.raises(LLMConfigError, match="OPENAI_API_KEY"):
+        _model(server.url).complete(CHAT)
+
+
+def test_unknown_model_is_a_config_error(stub: StubFactory) -> None:
+    """HTTP 404 for the model names the model as the thing to fix."""
+    server = stub()
+    with pytest.raises(LLMConfigError, match="does not know model 'gpt-9'"):
+        _model(server.url, model="gpt-9").complete(CHAT)
+
+
+def test_context_overflow_is_typed(stub: StubFactory) -> None:
+    """A 'maximum context length' 400 raises ContextOverflowError."""
+    server = stub(overflow=True)
+    with pytest.raises(ContextOverflowError):
+        _model(server.url).complete(CHAT)
+
+
+def test_unreachable_server_is_a_connection_error(sleeps: list[float]) -> None:
+    """Nothing listening: retried, then LLMConnectionError naming the URL."""
+    url = f"http://127.0.0.1:{free_port()}/v1"
+    with pytest.raises(LLMConnectionError, match="cannot reach") as info:
+        _model(url, sleeps, max_retries=2).complete(CHAT)
+    assert url in str(info.value)
+    assert len(sleeps) == 2
+
+
+def test_timeout_is_a_connection_error(stub: StubFactory, sleeps: list[float]) -> None:
+    """A server slower than the timeout raises LLMConnectionError after the retries."""
+    server = stub(delay_s=1.5)
+    start = time.monotonic()
+    with pytest.raises(LLMConnectionError, match="did not answer"):
+        _model(server.url, sleeps, timeout_s=0.2, max_retries=1).complete(CHAT)
+    assert time.monotonic() - start < 1.4
+
+
+def test_info_probes_n_and_logprobs(stub: StubFactory) -> None:
+    """info() reports context size from /models and probes n and logprobs support."""
+    good = _model(stub(context_length=4096).url).info()
+    assert (good.context_size, good.supports_n, good.supports_logprobs) == (4096, True, True)
+    poor = _model(stub(refuse_n=True, omit_logprobs=True, list_models=False).url).info()
+    assert (poor.context_size, poor.supports_n, poor.supports_logprobs) == (None, False, False)
+
+
+def test_missing_key_for_openai_itself_is_a_config_error() -> None:
+    """Without a base URL (OpenAI itself) and without OPENAI_API_KEY the first call says so."""
+    model = make_model("openai:gpt-4o-mini", env={})
+    with pytest.raises(LLMConfigError, match="OPENAI_API_KEY"):
+        model.complete(CHAT)
+
+
+def test_base_url_comes_from_flag_option_or_environment(stub: StubFactory) -> None:
+    """--llm-base-url beats ?base_url= beats OPENAI_BASE_URL."""
+    env = {"OPENAI_BASE_URL": "http://127.0.0.1:1/v1"}
+    assert make_model("openai:m", env=env).identity.fingerprint == (
+        ("base_url", "http://127.0.0.1:1/v1"),
+    )
+    spec = "openai:m?base_url=http://127.0.0.1:2/v1"
+    assert "127.0.0.1:2" in make_model(spec, env=env).identity.fingerprint[0][1]
+    flag = make_model(spec, base_url="http://127.0.0.1:3/v1", env=env)
+    assert "127.0.0.1:3" in flag.identity.fingerprint[0][1]
+
+
+def test_cached_openai_calls_replay_with_their_fallbacks(stub: StubFactory, tmp_cache: str) -> None:
+    """Cached samples keep their fallbacks; a failed call caches nothing."""
+    server = stub(refuse_n=True, omit_logprobs=True)
+    model = CachedModel(_model(server.url), LLMCache(tmp_cache))
+    first = model.complete(CHAT)
+    again = model.complete(CHAT)
+    assert again.cached_samples == 3 and again.fallbacks == first.fallbacks
+    assert set(again.fallbacks) == {Fallback.N_SEPARATE_REQUESTS, Fallback.NO_LOGPROBS}
+    broken = CachedModel(_model(stub(status=500).url, max_retries=0), LLMCache(tmp_cache))
+    with pytest.raises(LLMConnectionError):
+        broken.complete(LLMRequest(prompt="other"))
+    assert LLMCache(tmp_cache).stats().samples == 3
+
+
+@pytest.mark.embedded
+def test_against_llama_cpp_http_server(embedded_model: object) -> None:
+    """llama.cpp's own server (one slot) refuses n=2; the fallback gives 2 samples with logprobs."""
+    url = embedded_model.http_address + "/v1"  # type: ignore[attr-defined]
+    model = _model(url, model="smollm2", api_key=embedded_model.http_api_key)  # type: ignore[attr-defined]
+    request = LLMRequest(
+        messages=(ChatMessage("user", "Say hi."),), n=2, max_tokens=6, temperature=0.9
+    )
+    done = model.complete(request)
+    assert len(done.samples) == 2
+    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
+    assert Fallback.NO_LOGPROBS not in done.fallbacks
+    for sample in done.samples:
+        assert sample.tokens and _tiles(sample.text, sample.tokens)
+        assert all(-50 < t.logprob <= 0 for t in sample.tokens)
+    raw = model.complete(LLMRequest(prompt="1, 2, 3,", max_tokens=4, temperature=0.0))
+    assert raw.samples[0].tokens
+    model.close()
+    with pytest.raises(LLMConfigError, match="API key"):  # the server beside the model is keyed
+        _model(url, model="smollm2", max_retries=0).complete(request)
