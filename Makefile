@@ -22,11 +22,25 @@ test: setup
 test-fast: setup
 	$(PY) -m pytest -q -m "not slow"
 
+DEMO := out/demo
+
+# Generate a Blocksworld-new problem with its scene and goal texts, solve it with Fast
+# Downward, validate the plan with nsplan and VAL, and ask the embedded model about it.
 demo: setup
-	$(VENV)/bin/nsplan validate tests/data/blocksworld/domain.pddl tests/data/blocksworld/p01.pddl tests/data/blocksworld/p01.plan
+	mkdir -p $(DEMO)
+	$(VENV)/bin/nsplan generate blocksworld-new --n 6 --count 1 --seed 0 --out $(DEMO)
+	$(PY) -c "import json; d = json.load(open('$(DEMO)/blocksworld-new-n06-s0-i000.json')); print('scene:', d['scene']); print('goal: ', d['goal'])"
+	$(VENV)/bin/nsplan solve $(DEMO)/domain.pddl $(DEMO)/blocksworld-new-n06-s0-i000.pddl -o $(DEMO)/plan.txt
+	$(VENV)/bin/nsplan validate $(DEMO)/domain.pddl $(DEMO)/blocksworld-new-n06-s0-i000.pddl $(DEMO)/plan.txt --val
+	$(VENV)/bin/nsplan llm complete --cache $(DEMO)/llm.sqlite3 --temperature 0 --max-tokens 40 --no-tokens \
+	  "A robot arm must restack blocks. Name the first action it should take to clear block b1."
 
 bench: setup
 	$(PY) benchmarks/bench_model.py
+	$(PY) benchmarks/bench_planners.py
+	$(PY) benchmarks/bench_generate.py
+	$(PY) benchmarks/bench_sweep_solve.py
+	$(PY) benchmarks/bench_llm.py
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -15,38 +15,16 @@ import argparse
 import random
 import sys
 import time
-from pathlib import Path
 
+from nsplan.domains import get_domain
 from nsplan.model import Plan, PlanStep, validate
 from nsplan.pddl import parse_task
 
-DOMAIN = Path(__file__).resolve().parents[1] / "tests" / "data" / "blocksworld" / "domain.pddl"
 
-
-def blocks_problem(n: int, seed: int) -> str:
-    """Write a random n-block problem: random towers, goal one tower in random order."""
-    rng = random.Random(seed)
-    blocks = [f"b{i}" for i in range(1, n + 1)]
-    order = blocks[:]
-    rng.shuffle(order)
-    init = ["(handempty)"]
-    towers: list[list[str]] = []
-    for b in order:
-        if not towers or rng.random() < 0.3:
-            towers.append([b])
-        else:
-            rng.choice(towers).append(b)
-    for tower in towers:
-        init.append(f"(ontable {tower[0]})")
-        init += [f"(on {up} {down})" for down, up in zip(tower, tower[1:])]
-        init.append(f"(clear {tower[-1]})")
-    goal_order = blocks[:]
-    rng.shuffle(goal_order)
-    goal = [f"(on {a} {b})" for a, b in zip(goal_order, goal_order[1:])]
-    return (
-        f"(define (problem bw-{n}) (:domain blocks) (:objects {' '.join(blocks)})\n"
-        f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n"
-    )
+def blocks_task(n: int) -> tuple[str, str]:
+    """Return the domain and a random n-block problem of the classic IPC-2000 blocksworld."""
+    domain = get_domain("blocksworld")
+    return domain.domain_pddl, domain.generate(n, seed=n).problem_pddl
 
 
 def random_walk(task, steps: int, seed: int):  # type: ignore[no-untyped-def]
@@ -62,7 +40,7 @@ def random_walk(task, steps: int, seed: int):  # type: ignore[no-untyped-def]
 
 
 def bench_apply(n: int, steps: int, repeat: int) -> float:
-    task = parse_task(DOMAIN.read_text(), blocks_problem(n, seed=n))
+    task = parse_task(*blocks_task(n))
     walk = random_walk(task, steps, seed=1)
     best = float("inf")
     for _ in range(repeat):
@@ -76,7 +54,7 @@ def bench_apply(n: int, steps: int, repeat: int) -> float:
 
 
 def bench_validate(n: int, length: int, repeat: int) -> tuple[float, float]:
-    domain, problem = DOMAIN.read_text(), blocks_problem(n, seed=n)
+    domain, problem = blocks_task(n)
     task = parse_task(domain, problem)
     plan = Plan(tuple(PlanStep(a.name, a.args) for a in random_walk(task, length, seed=2)))
     cold = warm = float("inf")

@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from nsplan.domains import get_domain
 from nsplan.model import Task, validate
 from nsplan.pddl import parse_task
 from nsplan.planners import (
@@ -33,41 +34,11 @@ from nsplan.planners import (
     solve_subproblem,
 )
 
-DOMAIN = (
-    Path(__file__).parent.parent / "tests" / "data" / "blocksworld" / "domain.pddl"
-).read_text()
-
 
 def blocksworld(n: int, seed: int) -> Task:
-    """A random ``n``-block task: random towers to random towers."""
-    rng = random.Random(seed)
-    blocks = [f"b{i}" for i in range(n)]
-
-    def towers() -> list[list[str]]:
-        order = blocks[:]
-        rng.shuffle(order)
-        stacks: list[list[str]] = []
-        for b in order:
-            if stacks and rng.random() < 0.6:
-                rng.choice(stacks).append(b)
-            else:
-                stacks.append([b])
-        return stacks
-
-    def facts(stacks: list[list[str]]) -> list[str]:
-        out: list[str] = []
-        for t in stacks:
-            out += [f"(ontable {t[0]})", f"(clear {t[-1]})"]
-            out += [f"(on {x} {y})" for x, y in zip(t[1:], t, strict=False)]
-        return out
-
-    init = [*facts(towers()), "(handempty)"]
-    goal = [f for f in facts(towers()) if f.startswith("(on ")]
-    problem = (
-        f"(define (problem bw-{n}-{seed}) (:domain blocks) (:objects {' '.join(blocks)})"
-        f" (:init {' '.join(init)}) (:goal (and {' '.join(goal)})))"
-    )
-    return parse_task(DOMAIN, problem)
+    """A random ``n``-block task of the classic IPC-2000 blocksworld (nsplan.domains)."""
+    domain = get_domain("blocksworld")
+    return parse_task(domain.domain_pddl, domain.generate(n, seed).problem_pddl)
 
 
 def random_subproblems(task: Task, count: int, seed: int) -> list[tuple[frozenset, tuple]]:

@@ -21,7 +21,9 @@ from nsplan.pddl import parse_task
 from nsplan.planners import Budget, make_planner
 
 
-def _solve(domain: BenchmarkDomain, problem: GeneratedProblem, budget: Budget) -> tuple[bool, int, float]:
+def _solve(
+    domain: BenchmarkDomain, problem: GeneratedProblem, budget: Budget
+) -> tuple[bool, int, float]:
     task = parse_task(domain.domain_pddl, problem.problem_pddl)
     planner = make_planner("fd", alias="lama-first")
     t0 = time.perf_counter()
@@ -38,8 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     budget = Budget(time_s=args.time_limit)
-    print(f"lama-first, {args.time_limit:g} s per problem, {args.count} problems per n, "
-          f"{args.workers} at a time")
+    print(
+        f"lama-first, {args.time_limit:g} s per problem, {args.count} problems per n, "
+        f"{args.workers} at a time"
+    )
     print("| domain | n | solved+valid | mean length | slowest |")
     print("| --- | --- | --- | --- | --- |")
     total = solved = 0
@@ -47,14 +51,19 @@ def main(argv: list[str] | None = None) -> int:
         for domain in paper_domains():
             for n in domain.sweep_ns:
                 problems = [domain.generate(n, 0, i) for i in range(args.count)]
-                results = list(pool.map(lambda p: _solve(domain, p, budget), problems))
+                results = list(
+                    pool.map(_solve, [domain] * len(problems), problems, [budget] * len(problems))
+                )
                 good = [r for r in results if r[0]]
                 total += len(results)
                 solved += len(good)
                 mean = statistics.mean(r[1] for r in good) if good else float("nan")
                 slowest = max(r[2] for r in results)
-                print(f"| {domain.name} | {n} | {len(good)}/{len(results)} | {mean:.1f} | "
-                      f"{slowest:.2f} s |", flush=True)
+                print(
+                    f"| {domain.name} | {n} | {len(good)}/{len(results)} | {mean:.1f} | "
+                    f"{slowest:.2f} s |",
+                    flush=True,
+                )
     print(f"total: {solved}/{total} solved within {args.time_limit:g} s with valid plans")
     return 0 if solved == total else 1
 

@@ -1,4 +1,4 @@
-"""docs/domains.md shows real generator output, so the examples cannot drift from the code."""
+"""README's benchmark-domain examples are real generator output, so they cannot drift."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ from pathlib import Path
 
 from nsplan.domains import get_domain
 
-DOC = Path(__file__).parent.parent.parent / "docs" / "domains.md"
+DOC = Path(__file__).parent.parent.parent / "README.md"
 
 
 def test_every_documented_example_is_what_the_generator_writes() -> None:
-    """Each example's PDDL, scene and goal text in the docs equal a fresh generation."""
+    """Each example's PDDL, scene and goal text in README equal a fresh generation."""
     text = DOC.read_text()
     names = re.findall(r"^#### .*: `([\w-]+-n\d+-s\d+-i\d+)`$", text, re.M)
     assert {n.rsplit("-n", 1)[0] for n in names} == {"blocksworld-new", "gripper-new", "barman-new"}

@@ -155,3 +155,14 @@ def test_shared_options_give_other_commands_a_cached_model(tmp_path: Path) -> No
     )
     with pytest.raises(KeyError):
         replay.complete(LLMRequest(prompt="never recorded"))
+
+
+def test_context_overflow_is_bad_input_exit_2(stub: Callable[..., StubServer]) -> None:
+    """A prompt too long for the model's context is the user's to fix: exit 2, named."""
+    server = stub(overflow=True)
+    code, _, err = _run(
+        "llm", "complete", "Plan.", "--llm", "openai:stub-model", "--llm-base-url", server.url,
+        "--cache-mode", "off",
+    )  # fmt: skip
+    assert code == 2, err
+    assert "context" in err.lower() and "Traceback" not in err

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-import random
 import sys
 from pathlib import Path
 
+from nsplan.domains import get_domain
 from nsplan.model import Task
 from nsplan.pddl import load_task, parse_task
 
@@ -44,43 +44,10 @@ def blocks_task(problem_file: str) -> Task:
     return load_task(BLOCKS_DOMAIN, DATA / problem_file)
 
 
-def blocksworld_problem(n: int, seed: int) -> str:
-    """Return a random ``n``-block problem for the IPC-2000 blocksworld domain."""
-    rng = random.Random(seed)
-    blocks = [f"b{i}" for i in range(n)]
-
-    def towers() -> list[list[str]]:
-        order = blocks[:]
-        rng.shuffle(order)
-        stacks: list[list[str]] = []
-        for b in order:
-            if stacks and rng.random() < 0.6:
-                rng.choice(stacks).append(b)
-            else:
-                stacks.append([b])
-        return stacks
-
-    def facts(stacks: list[list[str]]) -> list[str]:
-        out: list[str] = []
-        for tower in stacks:
-            out.append(f"(ontable {tower[0]})")
-            out += [f"(on {x} {y})" for x, y in zip(tower[1:], tower, strict=False)]
-            out.append(f"(clear {tower[-1]})")
-        return out
-
-    init = [*facts(towers()), "(handempty)"]
-    goal = [f for f in facts(towers()) if f.startswith("(on ")] or ["(handempty)"]
-    return (
-        f"(define (problem bw-{n}-{seed}) (:domain blocks)\n"
-        f"  (:objects {' '.join(blocks)})\n"
-        f"  (:init {' '.join(init)})\n"
-        f"  (:goal (and {' '.join(goal)})))\n"
-    )
-
-
 def blocksworld_task(n: int, seed: int) -> Task:
-    """Parse a random ``n``-block task."""
-    return parse_task(BLOCKS_DOMAIN.read_text(), blocksworld_problem(n, seed))
+    """A random ``n``-block task of the classic IPC-2000 blocksworld (nsplan.domains)."""
+    domain = get_domain("blocksworld")
+    return parse_task(domain.domain_pddl, domain.generate(n, seed).problem_pddl)
 
 
 FAKE_DRIVER = '''\

@@ -114,7 +114,7 @@ def test_ff_heuristic_values() -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(n=st.integers(min_value=1, max_value=5), seed=st.integers(min_value=0, max_value=10**6))
+@given(n=st.integers(min_value=2, max_value=5), seed=st.integers(min_value=0, max_value=10**6))
 def test_random_blocksworld_both_valid_and_greedy_never_shorter(n: int, seed: int) -> None:
     """On random blocksworld tasks both plans are valid, and greedy's is never shorter."""
     task: Task = blocksworld_task(n, seed)

@@ -53,7 +53,7 @@ def build(n: int, rng: random.Random) -> ProblemSpec:
     targets = rng.sample(shots, n)  # targets[i] is the glass of cocktails[i]
     containers = [SHAKER, *shots]
 
-    objects = ((SHAKER, "shaker"),)
+    objects: tuple[tuple[str, str], ...] = ((SHAKER, "shaker"),)
     objects += tuple((h, "hand") for h in HANDS)
     objects += tuple((s, "shot") for s in shots)
     objects += tuple((i, "ingredient") for i in INGREDIENTS)

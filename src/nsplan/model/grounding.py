@@ -42,38 +42,37 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
     def ready_at(terms: tuple[str, ...]) -> int:
         return max((depth_of[t] for t in terms if t[0] == "?"), default=-1)
 
-    # Checks scheduled at the depth where their last variable gets bound.
-    checks: list[list[tuple[str, object]]] = [[] for _ in range(len(params) + 1)]
+    # Each check is scheduled at the depth where its last variable gets bound.
+    levels = range(len(params) + 1)
+    must_hold: list[list[AtomTemplate]] = [[] for _ in levels]
+    must_fail: list[list[AtomTemplate]] = [[] for _ in levels]
+    same: list[list[tuple[str, str]]] = [[] for _ in levels]
+    differ: list[list[tuple[str, str]]] = [[] for _ in levels]
     for tpl in schema.pre_pos:
         if tpl.predicate in static:
-            checks[ready_at(tpl.terms) + 1].append(("pos", tpl))
+            must_hold[ready_at(tpl.terms) + 1].append(tpl)
     for tpl in schema.pre_neg:
         if tpl.predicate in static:
-            checks[ready_at(tpl.terms) + 1].append(("neg", tpl))
+            must_fail[ready_at(tpl.terms) + 1].append(tpl)
     for pair in schema.equal:
-        checks[ready_at(pair) + 1].append(("eq", pair))
+        same[ready_at(pair) + 1].append(pair)
     for pair in schema.distinct:
-        checks[ready_at(pair) + 1].append(("ne", pair))
+        differ[ready_at(pair) + 1].append(pair)
     domains = [
         sorted({o for t in p.types for o in task.objects_of_type.get(t, ())}) for p in params
     ]
     binding: dict[str, str] = {}
 
+    def value(term: str) -> str:
+        return binding[term] if term[0] == "?" else term
+
     def passes(level: int) -> bool:
-        for kind, item in checks[level]:
-            if kind == "pos":
-                if not isinstance(item, AtomTemplate) or item.ground(binding) not in facts:
-                    return False
-            elif kind == "neg":
-                if isinstance(item, AtomTemplate) and item.ground(binding) in facts:
-                    return False
-            else:
-                left, right = item  # type: ignore[misc]
-                lv = binding[left] if left[0] == "?" else left
-                rv = binding[right] if right[0] == "?" else right
-                if (lv == rv) != (kind == "eq"):
-                    return False
-        return True
+        return (
+            all(t.ground(binding) in facts for t in must_hold[level])
+            and not any(t.ground(binding) in facts for t in must_fail[level])
+            and all(value(a) == value(b) for a, b in same[level])
+            and all(value(a) != value(b) for a, b in differ[level])
+        )
 
     def extend(i: int) -> Iterator[GroundAction]:
         if i == len(params):
@@ -89,9 +88,7 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
         yield from extend(0)
 
 
-def relaxed_reachable(
-    init: State, actions: Sequence[GroundAction]
-) -> tuple[GroundAction, ...]:
+def relaxed_reachable(init: State, actions: Sequence[GroundAction]) -> tuple[GroundAction, ...]:
     """Keep the actions whose positive preconditions become true ignoring deletes."""
     waiting: dict[Atom, list[int]] = {}
     missing = [0] * len(actions)

@@ -148,7 +148,7 @@ class Task:
                 self._memo["static"] = shared
             cached = relaxed_reachable(self.init, shared[1])
             self._memo["all"] = cached
-        return cached  # type: ignore[no-any-return]
+        return cached
 
     def successor_generator(self) -> SuccessorGenerator:
         """Return the (cached) successor generator over ``ground_all()``."""
@@ -158,7 +158,7 @@ class Task:
 
             gen = SuccessorGenerator(self.ground_all())
             self._memo["succ"] = gen
-        return gen  # type: ignore[no-any-return]
+        return gen
 
     # -- derived tasks -----------------------------------------------------------------
     def with_problem(

@@ -42,12 +42,12 @@ def read_text(path: str | Path) -> str:
 
 def parse_domain_text(text: str, source: str | Path | None = None) -> Domain:
     """Parse domain PDDL text into the library's ``Domain``."""
-    return _parse(DomainParser(), text, source, "domain")  # type: ignore[return-value]
+    return _parse(DomainParser(), text, source, "domain")
 
 
 def parse_problem_text(text: str, source: str | Path | None = None) -> Problem:
     """Parse problem PDDL text into the library's ``Problem``."""
-    return _parse(ProblemParser(), text, source, "problem")  # type: ignore[return-value]
+    return _parse(ProblemParser(), text, source, "problem")
 
 
 def _parse(parser: object, text: str, source: str | Path | None, what: str) -> object:
@@ -77,9 +77,10 @@ def _syntax(
         message = f"unexpected {found}"
     elif isinstance(exc, lark.exceptions.UnexpectedCharacters):
         expected = set(exc.allowed or ())
+        pos = exc.pos_in_stream
         message = (
-            f"unexpected character {text[exc.pos_in_stream]!r}"
-            if exc.pos_in_stream < len(text)
+            f"unexpected character {text[pos]!r}"
+            if pos is not None and pos < len(text)
             else "unexpected character"
         )
     else:
