@@ -44,6 +44,7 @@ bench: setup
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/mypy src/nsplan
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info
