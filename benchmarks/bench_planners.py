@@ -190,7 +190,7 @@ def main() -> int:
         bench_configs([4, 6, 8], seeds=2, opt_budget=20.0, opt_max=8)
     else:
         bench_overhead(calls=40)
-        bench_configs([4, 6, 8, 10, 12, 15, 20, 30, 40], seeds=3, opt_budget=30.0, opt_max=12)
+        bench_configs([4, 6, 8, 10, 12, 15, 20, 30, 40], seeds=3, opt_budget=30.0, opt_max=20)
     return 0
 
 
