@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import copy
 import importlib.util
+import io
+import json
 import math
-from collections.abc import Sequence
+import shutil
+import socket
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import pytest
 
-from nsplan.errors import ConfigError, LLMConfigError
-from nsplan.llm import FinishReason, LLMRequest, make_model
+from nsplan.cli import main
+from nsplan.errors import ConfigError, ContextOverflowError, LLMConfigError
+from nsplan.llm import ChatMessage, FinishReason, LLMRequest, Sample, make_model
 from nsplan.llm.hf import HFConfig, HFModel, decode
 
 VOCAB = ["<eos>", "(", "pick", "-up", " a", ")", "\n", "é"]
@@ -147,3 +155,433 @@ def test_real_transformers_model(tmp_path: Path) -> None:
             assert token.offset == pos
             pos = token.end
         assert pos == len(sample.text)
+
+
+# -- a tiny real model, built offline -------------------------------------------------------
+
+_NEEDS_HF = pytest.mark.skipif(
+    not (_HAVE_TORCH and importlib.util.find_spec("tokenizers")),
+    reason="needs torch, transformers and tokenizers (optional extra: pip install 'nsplan[hf]')",
+)
+
+_Test = TypeVar("_Test", bound=Callable[..., None])
+
+
+def _real_model(test: _Test) -> _Test:
+    """Mark a test of the real backend: needs the extra, slow, offline, no deprecated calls.
+
+    A FutureWarning about a deprecated argument is an error here: it names a call that a
+    later transformers release will break.
+    """
+    marks = (
+        _NEEDS_HF,
+        pytest.mark.slow,
+        pytest.mark.usefixtures("offline"),
+        pytest.mark.filterwarnings("error:.*deprecated:FutureWarning"),
+    )
+    for mark in marks:
+        test = mark(test)
+    return test
+
+
+_PDDL_LINES = [
+    "(define (domain blocksworld) (:requirements :strips))",
+    "(:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))",
+    "(:action pick-up :parameters (?x) :precondition (and (clear ?x) (ontable ?x)))",
+    "(:action stack :parameters (?x ?y) :effect (and (on ?x ?y) (not (holding ?x))))",
+    "(pick-up a)",
+    "(stack a b)",
+    "(unstack b c)",
+    "(put-down c)",
+    "(:goal (and (on a b) (on b c)))",
+]
+_SPECIALS = ["<pad>", "<s>", "</s>", "<|im_start|>", "<|im_end|>"]
+_CHAT_TEMPLATE = (
+    "{{ bos_token }}{% for m in messages %}<|im_start|>{{ m['role'] }}\n"
+    "{{ m['content'] }}<|im_end|>\n{% endfor %}"
+    "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
+)
+_CONTEXT = 64
+
+
+@dataclass(frozen=True)
+class TinyLM:
+    """A saved model folder and the in-memory model and tokenizer it was saved from."""
+
+    path: Path
+    model: Any
+    tokenizer: Any
+
+
+@pytest.fixture
+def offline(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Hub access off by the environment, and any connection beyond loopback refused."""
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("TRANSFORMERS_OFFLINE", "1")
+    real_connect = socket.socket.connect
+
+    def connect(self: socket.socket, address: Any) -> None:
+        host = address[0] if isinstance(address, tuple) else str(address)
+        if host not in ("127.0.0.1", "::1", "localhost") and self.family != socket.AF_UNIX:
+            raise OSError(f"test is offline: refused connection to {address!r}")
+        real_connect(self, address)
+
+    monkeypatch.setattr(socket.socket, "connect", connect)
+
+
+def _build(root: Path, *, sentencepiece: bool) -> TinyLM:
+    """Train a BPE tokenizer on PDDL lines and save it with a random 2-layer Llama."""
+    with pytest.MonkeyPatch.context() as mp:  # offline from the first import of the hub client
+        mp.setenv("HF_HUB_OFFLINE", "1")
+        mp.setenv("TRANSFORMERS_OFFLINE", "1")
+        return _build_offline(root, sentencepiece=sentencepiece)
+
+
+def _build_offline(root: Path, *, sentencepiece: bool) -> TinyLM:
+    import torch
+    import transformers
+    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, processors, trainers
+
+    tok = Tokenizer(models.BPE())
+    if sentencepiece:  # SentencePiece-style: spaces become '▁', the first one is dropped
+        tok.pre_tokenizer = pre_tokenizers.Metaspace()
+        tok.decoder = decoders.Metaspace()
+    else:  # GPT-2-style byte-level; only the bytes of the (ASCII) lines get tokens
+        tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+        tok.decoder = decoders.ByteLevel()
+    trainer = trainers.BpeTrainer(vocab_size=160, special_tokens=_SPECIALS, show_progress=False)
+    tok.train_from_iterator(_PDDL_LINES * 4, trainer)
+    tok.post_processor = processors.TemplateProcessing(
+        single="<s> $A", special_tokens=[("<s>", tok.token_to_id("<s>"))]
+    )
+    tokenizer = transformers.PreTrainedTokenizerFast(
+        tokenizer_object=tok,
+        bos_token="<s>",
+        eos_token="</s>",
+        pad_token="<pad>",
+        additional_special_tokens=["<|im_start|>", "<|im_end|>"],
+    )
+    tokenizer.chat_template = _CHAT_TEMPLATE
+    torch.manual_seed(0)
+    config = transformers.LlamaConfig(
+        vocab_size=len(tokenizer),
+        hidden_size=32,
+        intermediate_size=64,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        num_key_value_heads=2,
+        max_position_embeddings=_CONTEXT,
+        initializer_range=0.2,  # wider than the default, so the next-token distribution is not flat
+        bos_token_id=tokenizer.bos_token_id,
+        eos_token_id=[tokenizer.eos_token_id, tokenizer.convert_tokens_to_ids("<|im_end|>")],
+        pad_token_id=tokenizer.pad_token_id,
+    )
+    model = transformers.LlamaForCausalLM(config).eval()
+    model.save_pretrained(root)
+    tokenizer.save_pretrained(root)
+    return TinyLM(root, model, tokenizer)
+
+
+@pytest.fixture(scope="session")
+def tiny_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
+    """A byte-level BPE tokenizer, a chat template and a tiny random Llama, in a folder."""
+    return _build(tmp_path_factory.mktemp("tiny-llama"), sentencepiece=False)
+
+
+@pytest.fixture(scope="session")
+def tiny_sp_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
+    """The same with a SentencePiece-style (Metaspace) tokenizer."""
+    return _build(tmp_path_factory.mktemp("tiny-sp-llama"), sentencepiece=True)
+
+
+def _prompt_ids(lm: TinyLM, request: LLMRequest) -> list[int]:
+    """Tokenize a request's prompt the way transformers itself does it."""
+    if request.prompt is not None:
+        return list(lm.tokenizer(request.prompt).input_ids)
+    messages = [{"role": m.role, "content": m.content} for m in request.messages]
+    return list(
+        lm.tokenizer.apply_chat_template(
+            messages, add_generation_prompt=True, tokenize=True, return_dict=False
+        )
+    )
+
+
+def _spell(lm: TinyLM, ids: list[int]) -> str:
+    """Decode ids to the text they spell (older transformers "clean up" spaces by default)."""
+    return str(
+        lm.tokenizer.decode(ids, skip_special_tokens=True, clean_up_tokenization_spaces=False)
+    )
+
+
+def _text_after(lm: TinyLM, context: list[int], ids: list[int]) -> str:
+    """Return the text ``ids`` add after ``context`` when decoded together."""
+    return _spell(lm, context + ids)[len(_spell(lm, context)) :]
+
+
+def _check_against_logits(lm: TinyLM, request: LLMRequest, sample: Sample) -> list[int]:
+    """Recover a sample's token ids and check its log-probabilities against fresh logits.
+
+    At each position the candidates are the ids whose text, decoded after the prompt and the
+    ids so far, is the token's text; the one whose log-probability is nearest the reported
+    one is taken. Then one forward pass over prompt + completion, without a key/value cache,
+    gives the reference log_softmax at every position.
+    """
+    import torch
+
+    prompt = _prompt_ids(lm, request)
+    ids: list[int] = []
+    for token in sample.tokens:
+        with torch.no_grad():
+            logits = lm.model(torch.tensor([prompt + ids])).logits[0, -1]
+        logprobs = torch.log_softmax(logits.double(), dim=-1)
+        head = _spell(lm, prompt + ids)
+        candidates = [
+            v
+            for v in range(len(lm.tokenizer))
+            if _spell(lm, [*prompt, *ids, v])[len(head) :] == token.text
+        ]
+        assert candidates, f"no token spells {token.text!r}"
+        ids.append(min(candidates, key=lambda v: abs(float(logprobs[v]) - token.logprob)))
+    assert _text_after(lm, prompt, ids) == sample.text
+    with torch.no_grad():
+        logits = lm.model(torch.tensor([prompt + ids])).logits[0]
+    reference = torch.log_softmax(logits.double(), dim=-1)[len(prompt) - 1 : -1]
+    expected = [float(reference[i, v]) for i, v in enumerate(ids)]
+    got = [t.logprob for t in sample.tokens]
+    assert np.max(np.abs(np.subtract(got, expected)), initial=0.0) < 1e-4, (got, expected)
+    return ids
+
+
+def _greedy(lm: TinyLM, request: LLMRequest) -> list[int]:
+    """Decode greedily by full forward passes (no cache) until EOS or max_tokens."""
+    import torch
+
+    prompt = _prompt_ids(lm, request)
+    eos = set(lm.model.generation_config.eos_token_id)
+    ids: list[int] = []
+    while len(ids) < request.max_tokens:
+        with torch.no_grad():
+            nxt = int(lm.model(torch.tensor([prompt + ids])).logits[0, -1].argmax())
+        if nxt in eos:
+            break
+        ids.append(nxt)
+    return ids
+
+
+def _assert_tiled(sample: Sample) -> None:
+    """The sample's tokens tile its text exactly, with finite log-probabilities <= 0."""
+    assert sample.fallbacks == () and sample.has_logprobs
+    position = 0
+    for token in sample.tokens:
+        assert math.isfinite(token.logprob) and token.logprob <= 0.0
+        assert token.offset == position
+        assert sample.text[token.offset : token.end] == token.text
+        position = token.end
+    assert position == len(sample.text)
+
+
+_CHAT = (ChatMessage("system", "You write PDDL plans."), ChatMessage("user", "stack a on b"))
+
+
+@_real_model
+@pytest.mark.parametrize("kind", ["prompt", "chat"])
+def test_real_model_samples_carry_the_logits_log_probabilities(tiny_lm: TinyLM, kind: str) -> None:
+    """n samples, raw or chat: tokens tile the text; log-probs equal log_softmax of the logits."""
+    base = LLMRequest(prompt="(:action pick-up") if kind == "prompt" else LLMRequest(_CHAT)
+    for temperature in (1.0, 0.7):  # log-probs stay those of the model (temperature 1)
+        request = replace(base, n=3, max_tokens=12, temperature=temperature, seed=5)
+        done = make_model(f"hf:{tiny_lm.path}?device=cpu").complete(request)
+        assert [s.index for s in done.samples] == [0, 1, 2] and done.fallbacks == ()
+        assert len(set(done.texts)) > 1, "three seeded samples should not all be equal"
+        for sample in done.samples:
+            _assert_tiled(sample)
+            assert sample.usage.prompt_tokens == len(_prompt_ids(tiny_lm, request))
+            assert sample.usage.completion_tokens == len(sample.tokens)
+            _check_against_logits(tiny_lm, request, sample)
+
+
+@_real_model
+def test_real_model_seeded_sampling_is_reproducible(tiny_lm: TinyLM) -> None:
+    """The same seed gives the same samples, on a fresh model too; sample i ignores n."""
+    request = LLMRequest(prompt="(stack", n=3, max_tokens=10, seed=11)
+    model = make_model(f"hf:{tiny_lm.path}")
+    first = model.complete(request)
+    again = model.complete(request)
+    fresh = make_model(f"hf:{tiny_lm.path}").complete(request)
+    assert [s.to_dict()["tokens"] for s in first.samples] == [
+        s.to_dict()["tokens"] for s in again.samples
+    ]
+    assert first.texts == again.texts == fresh.texts
+    alone = model.complete(request.with_samples(2, 1))
+    assert alone.samples[0].index == 2 and alone.texts[0] == first.texts[2]
+    other = model.complete(LLMRequest(prompt="(stack", n=3, max_tokens=10, seed=12))
+    assert other.texts != first.texts
+
+
+@_real_model
+def test_real_model_temperature_zero_is_greedy_and_deterministic(tiny_lm: TinyLM) -> None:
+    """At temperature 0 every sample, whatever its seed, is the argmax path of the model."""
+    model = make_model(f"hf:{tiny_lm.path}")
+    for request in (
+        LLMRequest(prompt="(:goal (and", n=2, max_tokens=12, temperature=0.0, seed=1),
+        LLMRequest(messages=_CHAT, n=2, max_tokens=12, temperature=0.0, seed=2),
+    ):
+        done = model.complete(request)
+        assert done.texts[0] == done.texts[1]
+        ids = _greedy(tiny_lm, request)
+        assert done.texts[0] == _text_after(tiny_lm, _prompt_ids(tiny_lm, request), ids)
+        assert _check_against_logits(tiny_lm, request, done.samples[0]) == ids
+
+
+@_real_model
+def test_real_model_stop_strings_and_max_tokens(tiny_lm: TinyLM) -> None:
+    """max_tokens caps a sample (finish 'length'); a stop string cuts it (finish 'stop')."""
+    model = make_model(f"hf:{tiny_lm.path}")
+    capped = model.complete(LLMRequest(prompt="(on", n=6, max_tokens=5, seed=3))
+    for sample in capped.samples:
+        if sample.finish_reason is FinishReason.LENGTH:
+            assert len(sample.tokens) == 5
+        else:  # an end-of-sequence token came first
+            assert sample.finish_reason is FinishReason.STOP and len(sample.tokens) < 5
+    assert FinishReason.LENGTH in {s.finish_reason for s in capped.samples}
+
+    greedy = LLMRequest(prompt="(put-down", max_tokens=16, temperature=0.0)
+    full = model.complete(greedy).samples[0]
+    assert len(full.text) >= 8, f"the greedy sample is too short to cut: {full.text!r}"
+    stops = (full.text[6:8], full.text[3:5])
+    cut = full.text[: min(full.text.find(s) for s in stops)]  # the first stop string to appear
+    stopped = model.complete(replace(greedy, stop=stops)).samples[0]
+    assert stopped.text == cut and stopped.finish_reason is FinishReason.STOP
+    _assert_tiled(stopped)
+    # The tokens before the cut are the same tokens, with the same log-probabilities.
+    assert [t.logprob for t in stopped.tokens] == [t.logprob for t in full.tokens][
+        : len(stopped.tokens)
+    ]
+
+
+@_real_model
+def test_real_model_end_of_sequence_ids_come_from_the_generation_config(
+    tiny_lm: TinyLM, tmp_path: Path
+) -> None:
+    """Any id generation_config.json lists ends the sample, unseen; the cache identity moves."""
+    greedy = LLMRequest(prompt="(pick-up", max_tokens=12, temperature=0.0)
+    ids = _greedy(tiny_lm, greedy)
+    k = next(i for i in range(1, len(ids)) if ids[i] not in ids[:i])
+    folder = tmp_path / "eos-copy"
+    shutil.copytree(tiny_lm.path, folder)
+    config_file = folder / "generation_config.json"
+    generation = json.loads(config_file.read_text())
+    generation["eos_token_id"] = [*generation["eos_token_id"], ids[k]]
+    config_file.write_text(json.dumps(generation))
+    model = make_model(f"hf:{folder}")
+    sample = model.complete(greedy).samples[0]
+    assert sample.finish_reason is FinishReason.STOP
+    assert sample.text == _text_after(tiny_lm, _prompt_ids(tiny_lm, greedy), ids[:k])
+    assert len(sample.tokens) == k
+    original = make_model(f"hf:{tiny_lm.path}")
+    assert model.identity.fingerprint != original.identity.fingerprint
+
+
+@_real_model
+def test_real_model_info_context_and_missing_chat_template(tiny_lm: TinyLM, tmp_path: Path) -> None:
+    """info() reports the context and log-probs; overflow and a missing template are errors."""
+    model = make_model(f"hf:{tiny_lm.path}?device=cpu")
+    info = model.info()
+    assert info.backend == "hf" and info.model == tiny_lm.path.name
+    assert info.context_size == _CONTEXT
+    assert info.supports_logprobs is True and info.supports_n is True
+    assert dict(info.details)["device"] == "cpu"
+    with pytest.raises(ContextOverflowError, match="context of 64"):
+        model.complete(LLMRequest(prompt="(stack a b)", max_tokens=_CONTEXT))
+    folder = tmp_path / "base-model"
+    shutil.copytree(tiny_lm.path, folder)
+    (folder / "chat_template.jinja").unlink(missing_ok=True)
+    tokenizer_config = json.loads((folder / "tokenizer_config.json").read_text())
+    tokenizer_config.pop("chat_template", None)
+    (folder / "tokenizer_config.json").write_text(json.dumps(tokenizer_config))
+    base = make_model(f"hf:{folder}")
+    with pytest.raises(LLMConfigError, match="no chat template"):
+        base.complete(LLMRequest(messages=_CHAT))
+    assert base.complete(LLMRequest(prompt="(stack", max_tokens=3)).samples[0].tokens
+
+
+@_real_model
+def test_real_model_runs_a_bfloat16_checkpoint_in_float32_unless_told(
+    tiny_lm: TinyLM, tmp_path: Path
+) -> None:
+    """dtype=auto computes in float32 whatever the checkpoint holds; dtype=bfloat16 does not."""
+    import torch
+
+    half = copy.deepcopy(tiny_lm.model).to(torch.bfloat16)
+    folder = tmp_path / "bf16"
+    half.save_pretrained(folder)
+    tiny_lm.tokenizer.save_pretrained(folder)
+    # The float32 model with the rounded weights (its rotary tables stay float32, as on load).
+    rounded = copy.deepcopy(tiny_lm.model)
+    rounded.load_state_dict({k: v.float() for k, v in half.state_dict().items()})
+    reference = TinyLM(folder, rounded, tiny_lm.tokenizer)
+    request = LLMRequest(prompt="(unstack b", max_tokens=8, temperature=0.0)
+    sample = make_model(f"hf:{folder}").complete(request).samples[0]
+    _check_against_logits(reference, request, sample)
+    coarse = make_model(f"hf:{folder}?dtype=bfloat16").complete(request).samples[0]
+    with pytest.raises(AssertionError):
+        _check_against_logits(reference, request, coarse)
+
+
+@_real_model
+def test_real_model_keeps_the_leading_space_of_a_sentencepiece_sample(
+    tiny_sp_lm: TinyLM,
+) -> None:
+    """A Metaspace tokenizer drops a text's first space; the sample still starts with it."""
+    request = LLMRequest(prompt="(stack a", n=6, max_tokens=6, seed=0)
+    done = make_model(f"hf:{tiny_sp_lm.path}").complete(request)
+    for sample in done.samples:
+        _assert_tiled(sample)
+        _check_against_logits(tiny_sp_lm, request, sample)
+    assert any(text.startswith(" ") for text in done.texts), done.texts
+
+
+def _run_cli(*argv: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), out=out, err=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+@_real_model
+def test_real_model_through_the_command_line(tiny_lm: TinyLM, tmp_path: Path) -> None:
+    """`nsplan llm complete/info --llm hf:DIR`: the API's samples, cached the second time."""
+    spec = f"hf:{tiny_lm.path}?device=cpu"
+    cache = str(tmp_path / "llm.sqlite3")
+    argv = ["llm", "complete", "stack a on b", "--llm", spec, "--system", "You write PDDL plans."]
+    argv += ["-n", "2", "--max-tokens", "8", "--seed", "4", "--cache", cache, "--json"]
+    code, out, err = _run_cli(*argv)
+    assert code == 0, err
+    data = json.loads(out)
+    request = LLMRequest(messages=_CHAT, n=2, max_tokens=8, seed=4)
+    direct = make_model(spec).complete(request)
+    assert [s["text"] for s in data["samples"]] == list(direct.texts)
+    assert [s["tokens"] for s in data["samples"]] == [s.to_dict()["tokens"] for s in direct.samples]
+    assert data["cached_samples"] == 0 and data["fallbacks"] == []
+    code, out, err = _run_cli(*argv)
+    assert code == 0, err
+    assert json.loads(out)["cached_samples"] == 2
+
+    code, out, err = _run_cli(
+        "llm", "complete", "(pick-up", "--raw", "--llm", spec, "--temperature", "0",
+        "--max-tokens", "6", "--cache-mode", "off",
+    )  # fmt: skip
+    assert code == 0, err
+    raw = LLMRequest(prompt="(pick-up", max_tokens=6, temperature=0.0)
+    assert "=== sample 0" in out and "--- tokens" in out
+    assert make_model(spec).complete(raw).texts[0] in out
+
+    code, out, err = _run_cli("llm", "info", "--llm", spec, "--json")
+    assert code == 0, err
+    info = json.loads(out)
+    assert info["backend"] == "hf" and info["context_size"] == _CONTEXT
+    assert info["supports_logprobs"] is True and info["details"]["device"] == "cpu"
+    code, _, err = _run_cli(
+        "llm", "complete", "x", "--raw", "--llm", spec, "--max-tokens", "100",
+        "--cache-mode", "off",
+    )  # fmt: skip
+    assert code == 2 and "context" in err and "Traceback" not in err

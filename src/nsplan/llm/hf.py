@@ -9,6 +9,8 @@ the sampling logic testable without torch; torch and transformers are imported o
 from __future__ import annotations
 
 import hashlib
+import inspect
+import re
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -38,6 +40,22 @@ __all__ = ["HFConfig", "HFModel", "decode"]
 _WEIGHT_SUFFIXES = (".safetensors", ".bin", ".pt")
 _DEVICES = ("auto", "cpu", "cuda", "mps")
 _DTYPES = ("auto", "float32", "float16", "bfloat16")
+# Besides config.json: the files that decide tokens, chat formatting and end-of-sequence.
+_SHAPING_FILES = (
+    "generation_config.json",
+    "tokenizer.json",
+    "tokenizer_config.json",
+    "special_tokens_map.json",
+    "added_tokens.json",
+    "chat_template.jinja",
+    "chat_template.json",
+    "tokenizer.model",
+    "vocab.json",
+    "merges.txt",
+)
+# Prompt tokens decoded before the sample's own, so that a tokenizer which drops the leading
+# space of a text (SentencePiece's Metaspace) keeps the space the sample starts with.
+_ANCHOR_TOKENS = 4
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,6 +168,12 @@ def _trim(pieces: Sequence[tuple[str, float]], length: int) -> tuple[RawToken, .
 
 
 def _fingerprint(path: Path) -> tuple[tuple[str, str], ...]:
+    """Hash the config, tokenizer and generation files, and the weight files' names and sizes.
+
+    The tokenizer, the chat template and the end-of-sequence ids shape the samples as much as
+    the weights do, so a folder with a different one must not answer from another's cache.
+    Weights are named by size only: hashing gigabytes on every start would be too slow.
+    """
     config = path / "config.json"
     if not config.is_file():
         raise LLMConfigError(f"{path} has no config.json: pass a Hugging Face model folder")
@@ -159,6 +183,10 @@ def _fingerprint(path: Path) -> tuple[tuple[str, str], ...]:
     if not weights:
         raise LLMConfigError(f"{path} holds no weight files (*.safetensors, *.bin)")
     digest = hashlib.sha256(config.read_bytes())
+    for name in _SHAPING_FILES:
+        if (path / name).is_file():
+            digest.update(f"{name}:".encode())
+            digest.update(hashlib.sha256((path / name).read_bytes()).digest())
     for name, size in weights:
         digest.update(f"{name}:{size};".encode())
     return (("config_and_weights", digest.hexdigest()),)
@@ -176,15 +204,15 @@ class HFModel:
         self._config = config
         self._clock = clock
         self._identity = ModelIdentity("transformers", config.path.name, _fingerprint(config.path))
-        self._loaded: tuple[Any, Any, Any, str] | None = None  # torch, tokenizer, model, device
+        self._loaded: _Loaded | None = None
         self._lock = threading.Lock()
 
     @property
     def identity(self) -> ModelIdentity:
-        """Return the folder name and a hash of its config and weight file sizes."""
+        """Return the folder name and a hash of its config, tokenizer and weight file sizes."""
         return self._identity
 
-    def _load(self) -> tuple[Any, Any, Any, str]:
+    def _load(self) -> _Loaded:
         with self._lock:
             if self._loaded is None:
                 try:
@@ -198,20 +226,25 @@ class HFModel:
                 device = cfg.device
                 if device == "auto":
                     device = "cuda" if torch.cuda.is_available() else "cpu"
-                # "auto" keeps transformers' default (float32), the safe choice on CPU.
-                kwargs: dict[str, Any] = {"local_files_only": True}
-                if cfg.dtype != "auto":
-                    kwargs["torch_dtype"] = getattr(torch, cfg.dtype)
+                # Name the dtype explicitly: transformers 5 would otherwise keep the checkpoint's
+                # (often bfloat16, slow and coarse on CPU) where transformers 4 gave float32.
+                dtype = torch.float32 if cfg.dtype == "auto" else getattr(torch, cfg.dtype)
+                kwargs: dict[str, Any] = {
+                    "local_files_only": True,
+                    _dtype_argument(transformers.__version__): dtype,
+                }
                 try:
-                    tokenizer = transformers.AutoTokenizer.from_pretrained(
+                    tokenizer: Any = transformers.AutoTokenizer.from_pretrained(
                         cfg.path, local_files_only=True
                     )
-                    model = transformers.AutoModelForCausalLM.from_pretrained(cfg.path, **kwargs)
+                    model: Any = transformers.AutoModelForCausalLM.from_pretrained(
+                        cfg.path, **kwargs
+                    )
                 except (OSError, ValueError) as exc:
                     raise LLMConfigError(f"transformers could not load {cfg.path}: {exc}") from exc
                 model.to(device)
                 model.eval()
-                self._loaded = (torch, tokenizer, model, device)
+                self._loaded = _Loaded(torch, tokenizer, model, device, _cache_argument(model))
             return self._loaded
 
     def close(self) -> None:
@@ -225,43 +258,35 @@ class HFModel:
 
     def info(self) -> ModelInfo:
         """Describe the model (loads it)."""
-        _, _, model, device = self._load()
+        loaded = self._load()
         return ModelInfo(
             backend="hf",
             model=self._config.path.name,
-            context_size=self._context_size(model),
+            context_size=self._context_size(loaded.model),
             supports_logprobs=True,
             supports_n=True,
             multimodal=False,
-            details=(("path", str(self._config.path)), ("device", device)),
+            details=(("path", str(self._config.path)), ("device", loaded.device)),
         )
 
     def complete(self, request: LLMRequest) -> Completion:
         """Generate ``request.n`` samples, one decoding loop each."""
         if request.images:
             raise LLMConfigError("the hf backend takes no images; use a text-only request")
-        torch, tokenizer, model, device = self._load()
+        loaded = self._load()
+        torch, tokenizer, model = loaded.torch, loaded.tokenizer, loaded.model
         if request.is_chat:
-            messages = [{"role": m.role, "content": m.content} for m in request.messages]
-            encoded = tokenizer.apply_chat_template(
-                messages, add_generation_prompt=True, tokenize=True
-            )
-            # Some transformers versions return a BatchEncoding rather than a list of ids.
-            ids = encoded["input_ids"] if hasattr(encoded, "keys") else encoded
-            prompt_ids = [int(i) for i in ids]
+            prompt_ids = self._chat_prompt(tokenizer, request)
         else:
-            prompt_ids = list(tokenizer(request.prompt).input_ids)
+            prompt_ids = [int(i) for i in tokenizer(request.prompt).input_ids]
         context = self._context_size(model)
         if context is not None and len(prompt_ids) + request.max_tokens > context:
             raise ContextOverflowError(
                 f"the prompt ({len(prompt_ids)} tokens) plus max_tokens ({request.max_tokens}) "
                 f"exceed the context of {context} tokens: shorten the prompt or lower max_tokens"
             )
-        eos = getattr(model.generation_config, "eos_token_id", None) or tokenizer.eos_token_id
-        eos_ids = frozenset(eos if isinstance(eos, list) else [eos] if eos is not None else [])
-
-        def detokenize(ids: Sequence[int]) -> str:
-            return str(tokenizer.decode(list(ids), skip_special_tokens=True))
+        eos_ids = _eos_ids(model, tokenizer)
+        detokenize = _detokenizer(tokenizer, prompt_ids)
 
         start = self._clock()
         samples: list[Sample] = []
@@ -271,11 +296,11 @@ class HFModel:
             def step(ids: Sequence[int], past: list[Any] = past) -> np.ndarray:
                 with torch.no_grad():
                     out = model(
-                        input_ids=torch.tensor([list(ids)], device=device),
-                        past_key_values=past[0],
+                        input_ids=torch.tensor([list(ids)], device=loaded.device),
                         use_cache=True,
+                        **{loaded.cache_argument: past[0]},
                     )
-                past[0] = out.past_key_values
+                past[0] = getattr(out, loaded.cache_argument)
                 return np.asarray(out.logits[0, -1].float().cpu().numpy())
 
             seed = sample_seed(request.seed, index)
@@ -301,3 +326,99 @@ class HFModel:
             self._clock() - start,
         )
         return Completion(frozen, total, self._config.path.name, merge_fallbacks(frozen))
+
+    def _chat_prompt(self, tokenizer: Any, request: LLMRequest) -> list[int]:
+        """Format the messages with the model's own chat template and tokenize the result.
+
+        Rendered as text and then tokenized without added special tokens, which is what
+        ``apply_chat_template(tokenize=True)`` does, but returns the same shape on every
+        transformers version (4.x gives a list of ids, 5.x a BatchEncoding).
+        """
+        name = self._config.path.name
+        if not getattr(tokenizer, "chat_template", None):
+            raise LLMConfigError(
+                f"{name} has no chat template (a base model?): send a raw prompt instead "
+                "(nsplan llm complete --raw)"
+            )
+        import jinja2  # type: ignore[import-not-found, unused-ignore]  # comes with transformers
+
+        messages = [{"role": m.role, "content": m.content} for m in request.messages]
+        try:
+            text = tokenizer.apply_chat_template(
+                messages, add_generation_prompt=True, tokenize=False
+            )
+        except jinja2.TemplateError as exc:  # e.g. a template that refuses a system message
+            raise ConfigError(f"the chat template of {name} rejects these messages: {exc}") from exc
+        return [int(i) for i in tokenizer(str(text), add_special_tokens=False).input_ids]
+
+
+@dataclass(frozen=True, slots=True)
+class _Loaded:
+    """What loading gives: the torch module, tokenizer, model, device and KV-cache argument."""
+
+    torch: Any
+    tokenizer: Any
+    model: Any
+    device: str
+    cache_argument: str
+
+
+def _dtype_argument(version: str) -> str:
+    """Name ``from_pretrained``'s dtype argument: ``dtype`` from transformers 4.56 on.
+
+    The older ``torch_dtype`` still works but warns on every load.
+    """
+    major, minor = (int(part) for part in re.findall(r"\d+", version)[:2])
+    return "dtype" if (major, minor) >= (4, 56) else "torch_dtype"
+
+
+def _cache_argument(model: Any) -> str:
+    """Name the forward argument that carries the key/value cache.
+
+    Newer transformers renamed ``past_key_values`` to ``cache`` (the old name warns and is due
+    to go); the output attribute has the same name as the argument.
+    """
+    parameters = inspect.signature(model.forward).parameters
+    return "cache" if "cache" in parameters else "past_key_values"
+
+
+def _eos_ids(model: Any, tokenizer: Any) -> frozenset[int]:
+    """Return every token id that ends a sample: the generation config's and the tokenizer's.
+
+    Chat models often end their turn with a token (``<|im_end|>``, ``<|eot_id|>``) that only
+    the generation config lists; id 0 is a valid end-of-sequence id, so test for None, not
+    for truth.
+    """
+    found: set[int] = set()
+    generation = getattr(model, "generation_config", None)
+    for value in (getattr(generation, "eos_token_id", None), tokenizer.eos_token_id):
+        if isinstance(value, int):
+            found.add(value)
+        elif isinstance(value, list | tuple):
+            found.update(int(v) for v in value)
+    return frozenset(found)
+
+
+def _detokenizer(tokenizer: Any, prompt_ids: Sequence[int]) -> Callable[[Sequence[int]], str]:
+    """Return a function from generated ids to the text they add after the prompt.
+
+    The ids are decoded after the last few prompt ids and the prompt part is cut off:
+    SentencePiece-style tokenizers drop the leading space of a decoded text, so decoding the
+    sample alone would lose the space a continuation starts with. Spaces are never "cleaned
+    up", so that the text is what the tokens spell.
+    """
+    anchor = [int(i) for i in prompt_ids[-_ANCHOR_TOKENS:]]
+
+    def text(ids: list[int]) -> str:
+        return str(
+            tokenizer.decode(ids, skip_special_tokens=True, clean_up_tokenization_spaces=False)
+        )
+
+    head = text(anchor)
+
+    def detokenize(ids: Sequence[int]) -> str:
+        full = text(anchor + list(ids))
+        # A character split between the prompt and the sample changes the head: decode alone.
+        return full[len(head) :] if full.startswith(head) else text(list(ids))
+
+    return detokenize
