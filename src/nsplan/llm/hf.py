@@ -60,7 +60,11 @@ _ANCHOR_TOKENS = 4
 
 @dataclass(frozen=True, slots=True)
 class HFConfig:
-    """Where the model folder is and where to run it."""
+    """Where the model folder is and where to run it.
+
+    ``dtype="auto"`` computes in float32 whatever dtype the checkpoint was saved in, so that
+    log-probabilities do not depend on how a model happened to be uploaded.
+    """
 
     path: Path
     device: str = "auto"
