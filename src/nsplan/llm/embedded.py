@@ -286,13 +286,12 @@ class EmbeddedModel:
                 first.usage.prompt_tokens,
                 first.usage.completion_tokens,
             )
-        elif self._config.parallel > 1 and len(indices) > 1:
-            with ThreadPoolExecutor(min(self._config.parallel, len(indices))) as pool:
-                samples = list(pool.map(lambda i: self._one(server, request, i), indices))
-            prompt_tokens = samples[0].usage.prompt_tokens
-            completion_tokens = sum(s.usage.completion_tokens for s in samples)
         else:
-            samples = [self._one(server, request, i) for i in indices]
+            if self._config.parallel > 1 and len(indices) > 1:
+                with ThreadPoolExecutor(min(self._config.parallel, len(indices))) as pool:
+                    samples = list(pool.map(lambda i: self._one(server, request, i), indices))
+            else:
+                samples = [self._one(server, request, i) for i in indices]
             prompt_tokens = samples[0].usage.prompt_tokens
             completion_tokens = sum(s.usage.completion_tokens for s in samples)
         usage = Usage(prompt_tokens, completion_tokens, self._clock() - start)

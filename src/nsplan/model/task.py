@@ -16,6 +16,15 @@ if TYPE_CHECKING:
     from nsplan.model.grounding import SuccessorGenerator
 
 
+def type_ancestors(types: Mapping[str, str | None], typ: str) -> frozenset[str]:
+    """Return ``typ``, its ancestors in the ``type -> parent`` map, and ``object``."""
+    chain, cur = {typ, "object"}, types.get(typ)
+    while cur is not None and cur not in chain:
+        chain.add(cur)
+        cur = types.get(cur)
+    return frozenset(chain)
+
+
 @dataclass(frozen=True)
 class Task:
     """A grounded-on-demand planning task.
@@ -44,15 +53,7 @@ class Task:
     @cached_property
     def supertypes(self) -> Mapping[str, frozenset[str]]:
         """Map each type to itself and all its ancestors."""
-        result: dict[str, frozenset[str]] = {}
-        for t in set(self.types) | {"object"}:
-            chain, cur, seen = {t, "object"}, self.types.get(t), {t}
-            while cur is not None and cur not in seen:
-                chain.add(cur)
-                seen.add(cur)
-                cur = self.types.get(cur)
-            result[t] = frozenset(chain)
-        return result
+        return {t: type_ancestors(self.types, t) for t in set(self.types) | {"object"}}
 
     @cached_property
     def objects_of_type(self) -> Mapping[str, tuple[str, ...]]:

@@ -18,13 +18,13 @@ from pddl.logic.base import And, ExistsCondition, ForallCondition, Imply, Not, O
 from pddl.logic.effects import Forall, When
 from pddl.logic.functions import EqualTo as NumericEqualTo
 from pddl.logic.functions import Increase, NumericFunction, NumericValue
-from pddl.logic.predicates import DerivedPredicate, EqualTo, Predicate
-from pddl.logic.terms import Constant, Term, Variable
+from pddl.logic.predicates import EqualTo, Predicate
+from pddl.logic.terms import Term, Variable
 
 from nsplan.errors import PDDLSemanticError, UnsupportedPDDLError
 from nsplan.model.atoms import Atom, Literal
 from nsplan.model.schema import ActionSchema, AtomTemplate, EffectTemplate, Parameter
-from nsplan.model.task import Task
+from nsplan.model.task import Task, type_ancestors
 
 _NEGATIVE_OK = {":negative-preconditions", ":adl"}
 _EQUALITY_OK = {":equality", ":adl"}
@@ -88,6 +88,19 @@ def _name(term: Term) -> str:
     return f"?{name}" if isinstance(term, Variable) else name
 
 
+def _type_tags(term: Term) -> tuple[str, ...]:
+    """Return a term's declared types (``either``), sorted; ``("object",)`` if untyped."""
+    return tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
+
+
+def _check_declared(
+    tags: tuple[str, ...], types: Mapping[str, str | None], where: str, source: str | Path | None
+) -> None:
+    for tag in tags:
+        if tag != "object" and tag not in types:
+            raise PDDLSemanticError(f"{where} undeclared type {tag!r}", source)
+
+
 def _single_type(term: Term, source: str | Path | None, what: str) -> str:
     tags = sorted(str(t).lower() for t in term.type_tags)
     if len(tags) > 1:
@@ -123,12 +136,8 @@ class _DomainContext:
             pname = str(p.name).lower()
             arg_types = []
             for term in p.terms:
-                tags = tuple(sorted(str(t).lower() for t in term.type_tags)) or ("object",)
-                for tag in tags:
-                    if tag != "object" and tag not in types:
-                        raise PDDLSemanticError(
-                            f"predicate {pname!r} uses undeclared type {tag!r}", source
-                        )
+                tags = _type_tags(term)
+                _check_declared(tags, types, f"predicate {pname!r} uses", source)
                 arg_types.append(tags)
             preds[pname] = tuple(arg_types)
         consts: dict[str, str] = {}
@@ -144,13 +153,9 @@ class _DomainContext:
         aname = str(action.name).lower()
         params: list[Parameter] = []
         for var in action.parameters:
-            tags = tuple(sorted(str(t).lower() for t in var.type_tags)) or ("object",)
-            for tag in tags:
-                if tag != "object" and tag not in self.types:
-                    raise PDDLSemanticError(
-                        f"action {aname!r}: parameter ?{var.name} has undeclared type {tag!r}",
-                        self.source,
-                    )
+            tags = _type_tags(var)
+            where = f"action {aname!r}: parameter ?{var.name} has"
+            _check_declared(tags, self.types, where, self.source)
             params.append(Parameter(_name(var), tags))
         scope = {p.name for p in params}
         if len(scope) != len(params):
@@ -278,13 +283,16 @@ class _DomainContext:
         elif isinstance(f, Forall):
             new = []
             for var in f.variables:
-                tags = tuple(sorted(str(t).lower() for t in var.type_tags)) or ("object",)
-                new.append(Parameter(_name(var), tags))
+                new.append(Parameter(_name(var), _type_tags(var)))
             self._effect(
                 f.effect, out, scope | {p.name for p in new}, params + tuple(new), cond, aname
             )
         elif isinstance(f, Increase):
-            out.cost = self._cost(f, where) if not nested else _unsupported_cost(where, self.source)
+            if nested:
+                raise UnsupportedPDDLError(
+                    f"{where}: conditional action costs are not supported", self.source
+                )
+            out.cost = self._cost(f, where)
         else:
             raise UnsupportedPDDLError(
                 f"{where}: effect {f} ({type(f).__name__}) is not supported", self.source
@@ -302,10 +310,6 @@ class _DomainContext:
                 f"{where}: only constant integer action costs are supported", self.source
             )
         return int(amount.value)
-
-
-def _unsupported_cost(where: str, source: str | Path | None) -> int:
-    raise UnsupportedPDDLError(f"{where}: conditional action costs are not supported", source)
 
 
 @dataclass
@@ -333,16 +337,12 @@ class _FactChecker:
         self.ctx = ctx
         self.objects = objects
         self.source = source
-        self._sup: dict[str, set[str]] = {}
+        self._ancestors: dict[str, frozenset[str]] = {}
 
-    def _supertypes(self, typ: str) -> set[str]:
-        if typ not in self._sup:
-            chain, cur = {typ, "object"}, self.ctx.types.get(typ)
-            while cur is not None and cur not in chain:
-                chain.add(cur)
-                cur = self.ctx.types.get(cur)
-            self._sup[typ] = chain
-        return self._sup[typ]
+    def _supertypes(self, typ: str) -> frozenset[str]:
+        if typ not in self._ancestors:
+            self._ancestors[typ] = type_ancestors(self.ctx.types, typ)
+        return self._ancestors[typ]
 
     def atom(self, pred: Predicate, where: str) -> Atom:
         pname = str(pred.name).lower()
@@ -394,7 +394,5 @@ class _FactChecker:
             raise UnsupportedPDDLError(
                 f"goal: only conjunctions of literals are supported, not {f}", self.source
             )
-        elif isinstance(f, DerivedPredicate | Constant):
-            raise UnsupportedPDDLError(f"goal: {f} is not supported", self.source)
         else:
             raise UnsupportedPDDLError(f"goal: {f} is not supported", self.source)
