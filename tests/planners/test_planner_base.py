@@ -16,7 +16,7 @@ def test_only_solved_statuses_are_solved() -> None:
     """Exactly the two solved statuses count as solved; giving up is not proof."""
     assert {s for s in Status if s.solved} == {Status.SOLVED_OPTIMAL, Status.SOLVED_SATISFICING}
     assert Status.UNSOLVABLE.value == "unsolvable-proven"
-    assert len({s.value for s in Status}) == 7
+    assert len({s.value for s in Status}) == 8
 
 
 @pytest.mark.parametrize("time_s, memory_mb", [(0, None), (-1.0, None), (1.0, 0), (1.0, -5)])

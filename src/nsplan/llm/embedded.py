@@ -316,6 +316,8 @@ class EmbeddedModel:
             body["seed"] = seed
         if request.stop:
             body["stop"] = list(request.stop)
+        if request.grammar is not None:
+            body["grammar"] = request.grammar
         start = self._clock()
         try:
             if request.is_chat:

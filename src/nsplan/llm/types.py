@@ -64,6 +64,8 @@ class Fallback(StrEnum):
     NO_LOGPROBS = "no_logprobs"
     #: The token texts did not spell the sample text exactly; offsets were aligned by diff.
     APPROXIMATE_OFFSETS = "approximate_offsets"
+    #: The backend cannot apply a grammar constraint: the sample was drawn unconstrained.
+    NO_GRAMMAR = "no_grammar"
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +144,9 @@ class LLMRequest:
     max_tokens: int = 256
     stop: tuple[str, ...] = ()
     first_sample: int = 0
+    #: A GBNF grammar (llama.cpp's format) the sample must follow, or None. Backends that
+    #: honour grammars apply it; the others drop it and record ``Fallback.NO_GRAMMAR``.
+    grammar: str | None = None
 
     def __post_init__(self) -> None:
         if (self.prompt is None) == (not self.messages):
@@ -160,6 +165,8 @@ class LLMRequest:
             raise ConfigError(f"max_tokens must be at least 1, not {self.max_tokens}")
         if any(not s for s in self.stop):
             raise ConfigError("stop strings must be non-empty")
+        if self.grammar is not None and not self.grammar.strip():
+            raise ConfigError("a grammar must be non-empty GBNF text (or None)")
 
     @property
     def is_chat(self) -> bool:
@@ -186,7 +193,7 @@ class LLMRequest:
         ``n`` and ``first_sample`` are left out on purpose: the sample index is hashed
         separately, and the samples of a request are independent draws.
         """
-        return {
+        form: dict[str, Any] = {
             "kind": "chat" if self.is_chat else "prompt",
             "messages": [m.cache_form() for m in self.messages],
             "prompt": self.prompt,
@@ -196,6 +203,10 @@ class LLMRequest:
             "max_tokens": self.max_tokens,
             "stop": list(self.stop),
         }
+        # Only present when set, so that keys of unconstrained requests stay as they were.
+        if self.grammar is not None:
+            form["grammar"] = self.grammar
+        return form
 
 
 def sample_seed(seed: int | None, index: int) -> int | None:

@@ -15,7 +15,7 @@ import enum
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from nsplan.errors import ConfigError
 
@@ -38,6 +38,8 @@ class Status(enum.Enum):
     UNSOLVED_INCOMPLETE = "unsolved-incomplete"
     TIMEOUT = "timeout"
     OUT_OF_MEMORY = "out-of-memory"
+    #: The planner rejected the input (a PDDL feature or task it cannot take); no search ran.
+    UNSUPPORTED = "unsupported"
     ERROR = "error"
 
     @property
@@ -74,7 +76,9 @@ class PlanResult:
     is nsplan's own overhead. ``stats`` holds what the planner reports, under common keys
     where they exist (``expanded``, ``generated``, ``evaluated``, ``search_time_s``); it is
     read-only. ``message`` explains a non-solved status in one line; ``stderr_tail`` keeps
-    the end of an external planner's error output when it failed.
+    the end of an external planner's error output when it failed. ``details`` holds
+    planner-specific JSON-able data for traces and records (a pipeline's stage trace, an MCTS
+    tree summary, which fallback was used); it is read-only and not part of equality.
     """
 
     status: Status
@@ -88,6 +92,7 @@ class PlanResult:
     message: str = ""
     stderr_tail: str = ""
     exit_code: int | None = None
+    details: Mapping[str, Any] = field(default_factory=dict, hash=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.status.solved and self.plan is None:
@@ -95,6 +100,7 @@ class PlanResult:
         if not self.status.solved and self.plan is not None:
             raise ValueError(f"a {self.status.value} result cannot carry a plan")
         object.__setattr__(self, "stats", MappingProxyType(dict(self.stats)))
+        object.__setattr__(self, "details", MappingProxyType(dict(self.details)))
 
     @property
     def solved(self) -> bool:
@@ -116,6 +122,7 @@ class PlanResult:
             "message": self.message,
             "stderr_tail": self.stderr_tail,
             "exit_code": self.exit_code,
+            "details": dict(self.details),
         }
 
 
