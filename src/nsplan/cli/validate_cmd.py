@@ -6,8 +6,8 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from nsplan.external.val import find_val, run_val
 from nsplan.model import read_plan, validate
-from nsplan.model.val import find_val, run_val
 from nsplan.pddl import load_task, read_text
 
 
@@ -46,7 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    """Validate and print; return 0 if valid, 1 if not."""
+    """Validate and print; return 0 if valid, 1 if not.
+
+    VAL output that is not a verdict raises ``ValidatorError`` (exit 3 in ``main``).
+    """
     task = load_task(args.domain, args.problem)
     plan = read_plan(args.plan)
     report = validate(task, plan)
@@ -55,12 +58,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.val is not None:
         binary = find_val(args.val or None)
         val = run_val(binary, read_text(args.domain), read_text(args.problem), read_text(args.plan))
-        verdict["val"] = {
-            "valid": val.valid,
-            "returncode": val.returncode,
-            "binary": val.binary,
-            "output_tail": val.output_tail,
-        }
+        verdict["val"] = val.to_record()
         verdict["agree"] = val.valid == report.valid
         valid = valid and val.valid
     verdict["valid"] = valid

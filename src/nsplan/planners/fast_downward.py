@@ -1,20 +1,21 @@
 """Fast Downward as an nsplan planner: one driver process per call, in its own temp dir.
 
 Fast Downward (GPL) runs as a separate process through its own driver script, never linked
-in. Each call writes ``domain.pddl`` and ``problem.pddl`` into a fresh temporary directory,
-runs the driver there (so the translator's ``output.sas`` and the ``sas_plan*`` files of
-concurrent calls cannot collide), reads the plan back and removes the directory.
+in, by nsplan's one process runner (``nsplan.external.process``). Each call writes
+``domain.pddl`` and ``problem.pddl`` into a fresh temporary directory, runs the driver there
+(so the translator's ``output.sas`` and the ``sas_plan*`` files of concurrent calls cannot
+collide), reads the plan back and removes the directory; the runner kills the driver's whole
+process group (translator and search included) on every way out, and also if nsplan dies.
 
-Limits: the budget's time becomes the driver's ``--overall-time-limit`` (whole seconds,
-rounded up; the driver enforces it as CPU time and needs it for portfolios) and its memory
-``--overall-memory-limit``. Because CPU time lags wall time when calls share cores, nsplan
-also keeps a wall-clock deadline of its own and kills the driver's whole process group when
-it passes.
+Limits: the budget's time is wall-clock time and nsplan's deadline enforces it exactly (so
+even ``Budget(0.001)`` is honoured: a timeout). The driver also gets an
+``--overall-time-limit`` (whole CPU seconds, rounded up; it needs one for portfolios) as a
+backstop, and the memory limit as ``--overall-memory-limit``.
 
 Failures of the planner process (crashes, input errors reported by Fast Downward) come back
-as a ``Status.ERROR`` result carrying the tail of its stderr, so a batch run records them
-and goes on; only a missing driver raises (``PlannerNotFoundError``), since then nothing
-was run at all.
+as a status (``UNSUPPORTED`` for input Fast Downward rejects, ``ERROR`` otherwise) carrying
+the tail of its stderr, so a batch run records them and goes on; only a missing driver raises
+(``PlannerNotFoundError``), since then nothing was run at all.
 
 Fast Downward has no machine-readable output, so its statistics are read from its log here,
 once, at the boundary, into ``PlanResult.stats``; nothing downstream reads the log.
@@ -25,11 +26,8 @@ from __future__ import annotations
 import math
 import os
 import re
-import select
 import signal
-import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -37,6 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nsplan.errors import ConfigError
+from nsplan.external.process import ProcessResult, Workspace
 from nsplan.planners.base import Budget, PlanResult, Status
 from nsplan.planners.locate import locate_fast_downward
 
@@ -96,7 +95,6 @@ _SIGXCPU_EXIT = 256 - signal.SIGXCPU  # the driver passes a child's signal on as
 _SIGKILL_EXIT = 256 - signal.SIGKILL
 
 _STDERR_TAIL_LINES = 25
-_WALL_GRACE_S = 1.0  # time for the driver to stop cleanly after its own CPU limit fires
 
 
 class FastDownward:
@@ -146,12 +144,13 @@ class FastDownward:
         self._check_budget(budget)
         start = self._clock()
         domain_text, problem_text = task.domain_pddl, task.problem_pddl()
-        with tempfile.TemporaryDirectory(prefix="nsplan-fd-", dir=self._workdir_root) as tmp:
-            workdir = Path(tmp)
-            (workdir / "domain.pddl").write_text(domain_text, encoding="utf-8")
-            (workdir / "problem.pddl").write_text(problem_text, encoding="utf-8")
-            run = _run_driver(self._command(budget), workdir, budget, self._environ)
-            plans = _read_plans(workdir)
+        with Workspace(prefix="nsplan-fd-", root=self._workdir_root) as ws:
+            ws.write("domain.pddl", domain_text)
+            ws.write("problem.pddl", problem_text)
+            # The budget is wall time: nsplan's deadline enforces it; the driver's own CPU
+            # limit (see _driver_time_limit) is a backstop.
+            run = ws.run(self._command(budget), timeout_s=budget.time_s, env=self._environ)
+            plans = _read_plans(ws.path)
         return self._result(run, plans, wall_time_s=self._clock() - start)
 
     def _check_budget(self, budget: Budget) -> None:
@@ -174,7 +173,9 @@ class FastDownward:
         # A free-form search: the PDDL files come before the search options.
         return cmd + ["domain.pddl", "problem.pddl"] + list(self.config.driver_args)
 
-    def _result(self, run: _Run, plans: list[tuple[float, Plan]], wall_time_s: float) -> PlanResult:
+    def _result(
+        self, run: ProcessResult, plans: list[tuple[float, Plan]], wall_time_s: float
+    ) -> PlanResult:
         stats = parse_log(run.stdout)
         planner_time = stats.pop("planner_time_s", None)
         plan: Plan | None = None
@@ -187,7 +188,7 @@ class FastDownward:
             status = Status.SOLVED_OPTIMAL if self.config.optimal else Status.SOLVED_SATISFICING
             message = "" if run.returncode == 0 else _describe_stop(run)
         else:
-            status, message = classify_exit(run.returncode, run.killed, run.stdout + run.stderr)
+            status, message = classify_exit(run.returncode, run.timed_out, run.stdout + run.stderr)
             if status is Status.ERROR:
                 tail = _tail(run.stderr) or _tail(run.stdout)
         return PlanResult(
@@ -211,8 +212,8 @@ def _driver_time_limit(time_s: float, config: FDConfig) -> int:
     The driver rounds each component's remaining time *down* to whole seconds, so a 1 s
     limit leaves the translator 0 s and kills it at once. A single search therefore gets
     one second more than the budget: nsplan's own wall-clock deadline is what enforces the
-    budget, and the CPU limit is a backstop that also holds if nsplan itself dies. A
-    portfolio gets the budget itself, rounded up, since it divides that among its searches.
+    budget, and the CPU limit is a backstop. A portfolio gets the budget itself, rounded up,
+    since it divides that among its searches.
     """
     return math.ceil(time_s) + (0 if config.portfolio else 1)
 
@@ -257,91 +258,10 @@ def classify_exit(returncode: int | None, killed: bool, log: str = "") -> tuple[
     return Status.ERROR, f"unexpected exit code {returncode}"
 
 
-def _describe_stop(run: _Run) -> str:
-    if run.killed:
+def _describe_stop(run: ProcessResult) -> str:
+    if run.timed_out:
         return "wall-clock limit reached; kept the best plan found so far"
     return f"planner stopped with exit code {run.returncode}; kept the best plan found"
-
-
-# -- the process -------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class _Run:
-    returncode: int | None
-    killed: bool
-    stdout: str
-    stderr: str
-
-
-def _run_driver(cmd: list[str], workdir: Path, budget: Budget, environ: Mapping[str, str]) -> _Run:
-    """Run the driver in ``workdir``; kill its whole process group at the wall deadline.
-
-    Output goes to files, not pipes, so a chatty search cannot block on a full pipe and the
-    deadline needs no reader thread.
-    """
-    deadline = None if budget.time_s is None else budget.time_s + _WALL_GRACE_S
-    out_path, err_path = workdir / "driver.out", workdir / "driver.err"
-    killed = False
-    with out_path.open("wb") as out, err_path.open("wb") as err:
-        proc = subprocess.Popen(
-            cmd,
-            cwd=workdir,
-            stdin=subprocess.DEVNULL,
-            stdout=out,
-            stderr=err,
-            env=dict(environ),
-            start_new_session=True,  # its own process group, so we can stop the searches too
-        )
-        try:
-            killed = not _wait_until(proc, deadline)
-        finally:
-            # Also after a normal exit: no stray child may outlive the temp dir.
-            _kill_group(proc)
-    return _Run(
-        returncode=None if killed else proc.returncode,
-        killed=killed,
-        stdout=out_path.read_text(encoding="utf-8", errors="replace"),
-        stderr=err_path.read_text(encoding="utf-8", errors="replace"),
-    )
-
-
-def _wait_until(proc: subprocess.Popen[bytes], timeout: float | None) -> bool:
-    """Wait for ``proc`` to exit within ``timeout`` seconds; tell whether it did.
-
-    The process is not reaped here, so its pid (and process group) cannot be reused before
-    ``_kill_group`` runs. On Linux a pidfd wakes us the moment it exits; ``Popen.wait`` with
-    a timeout instead polls with sleeps of up to 50 ms, which every sub-problem call would
-    pay. Elsewhere we fall back to that polling.
-    """
-    if timeout is None:
-        os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOWAIT)
-        return True
-    pidfd_open = getattr(os, "pidfd_open", None)
-    if pidfd_open is not None:
-        try:
-            fd = pidfd_open(proc.pid)
-        except OSError:
-            fd = None
-        if fd is not None:
-            try:
-                ready, _, _ = select.select([fd], [], [], timeout)
-                return bool(ready)
-            finally:
-                os.close(fd)
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return False
-    return True
-
-
-def _kill_group(proc: subprocess.Popen[bytes]) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    proc.wait()
 
 
 def _tail(text: str, lines: int = _STDERR_TAIL_LINES) -> str:

@@ -12,20 +12,18 @@ error, not a reason to fall back silently to another copy.
 
 from __future__ import annotations
 
-import importlib.metadata
-import importlib.util
 import os
 from collections.abc import Mapping
 from pathlib import Path
 
 from nsplan.errors import PlannerNotFoundError
+from nsplan.external.wheels import find_wheel_file
 
 #: The environment variable that may point at a driver script or its directory.
 ENV_VAR = "FAST_DOWNWARD"
 DISTRIBUTION = "up-fast-downward"
 DRIVER_NAME = "fast-downward.py"
 _PACKAGE = "up_fast_downward"
-_RELATIVE_DRIVER = Path("downward") / DRIVER_NAME
 _RELATIVE_SEARCH_BINARY = Path("builds") / "release" / "bin" / "downward"
 
 INSTALL_HINT = (
@@ -72,23 +70,4 @@ def _driver_at(path: Path, origin: str) -> Path:
 
 def _driver_from_package() -> Path | None:
     """Look the driver up in the installed distribution, without importing the package."""
-    try:
-        dist = importlib.metadata.distribution(DISTRIBUTION)
-    except importlib.metadata.PackageNotFoundError:
-        dist = None
-    if dist is not None:
-        for file in dist.files or ():
-            if file.name == DRIVER_NAME and file.parent.name == "downward":
-                located = Path(str(dist.locate_file(file)))
-                if located.is_file():
-                    return located.resolve()
-    # Installed without a RECORD file (some editable or vendored installs): ask the
-    # import system where the package lives; find_spec on a top-level name does not import.
-    spec = importlib.util.find_spec(_PACKAGE)
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    for location in spec.submodule_search_locations:
-        candidate = Path(location) / _RELATIVE_DRIVER
-        if candidate.is_file():
-            return candidate.resolve()
-    return None
+    return find_wheel_file(DISTRIBUTION, f"{_PACKAGE}/downward/{DRIVER_NAME}")

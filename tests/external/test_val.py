@@ -1,4 +1,4 @@
-"""The VAL adapter: a plan counts as valid only if VAL exits 0 AND prints 'Plan valid'.
+"""The VAL adapter: a verdict needs VAL's exit code and verdict line to agree.
 
 The verdict logic is tested with small executable scripts that print VAL's known outputs
 (including the exit-0-without-verdict case real VAL shows on some broken inputs); the real
@@ -8,16 +8,20 @@ validator on fixtures and real IPC instances.
 
 from __future__ import annotations
 
+import io
 import random
+import shutil
 import stat
+import time
 import zlib
 from pathlib import Path
 
 import pytest
 
+from nsplan.cli.main import main
 from nsplan.errors import ValidatorError
+from nsplan.external.val import find_val, run_val
 from nsplan.model import format_plan, validate
-from nsplan.model.val import find_val, run_val
 from nsplan.pddl import load_task
 from support import FIXTURES, IPC_CASES, case_paths, fixture_paths, plan_variants
 
@@ -42,18 +46,58 @@ def _texts() -> tuple[str, str, str]:
             True,
         ),
         ("echo 'Plan failed to execute'; echo 'Plan invalid'; exit 1", False),
-        # VAL exits 0 on some unreadable inputs without a verdict line: not valid.
-        ("echo 'Bad plan description!'; exit 0", False),
-        ("echo 'Plan valid'; exit 2", False),
+        ("echo 'Plan failed to execute'; exit 1", False),
+        ("echo 'Goal not satisfied'; echo 'Plan invalid'; exit 1", False),
     ],
 )
-def test_verdict_needs_exit_zero_and_plan_valid_line(
+def test_verdict_needs_exit_code_and_verdict_line_to_agree(
     tmp_path: Path, body: str, valid: bool
 ) -> None:
-    """Only exit code 0 together with a 'Plan valid' line is a valid verdict."""
+    """Valid is exit 0 with 'Plan valid'; invalid is a non-zero exit with a failure line."""
     binary = _script(tmp_path, body)
     verdict = run_val(binary, *_texts())
     assert verdict.valid is valid
+
+
+@pytest.mark.parametrize(
+    ("body", "reason"),
+    [
+        # What VAL prints, exiting 0, for a plan it cannot read (any plan of 10,000+ steps).
+        ("echo 'Checking plan: plan.txt'; echo 'Bad plan description!'; exit 0", "could not read"),
+        ("exit 0", "without a verdict"),  # --val /bin/true
+        ("echo 'Plan valid'; exit 2", "without a verdict"),
+        ("echo 'Plan invalid'; exit 0", "without a verdict"),
+        ("echo 'Plan valid'; echo 'Plan invalid'; exit 1", "without a verdict"),
+        ("echo 'Segmentation fault'; kill -SEGV $$", "signal 11"),
+    ],
+)
+def test_output_without_a_verdict_is_a_validator_error(
+    tmp_path: Path, body: str, reason: str
+) -> None:
+    """Output nsplan cannot read as a VAL verdict raises ValidatorError, never 'invalid'."""
+    binary = _script(tmp_path, body)
+    with pytest.raises(ValidatorError, match=reason):
+        run_val(binary, *_texts())
+
+
+def test_cli_reports_no_verdict_as_tool_failure(tmp_path: Path) -> None:
+    """`validate --val /bin/true` exits 3 and says VAL gave no verdict (not exit 1)."""
+    d, p, plan = fixture_paths("blocksworld", "p01")
+    true = shutil.which("true")
+    assert true is not None
+    err = io.StringIO()
+    code = main(["validate", str(d), str(p), str(plan), "--val", true], io.StringIO(), err)
+    assert code == 3
+    assert "without a verdict" in err.getvalue()
+
+
+def test_val_timeout_is_a_validator_error(tmp_path: Path) -> None:
+    """A VAL that hangs is stopped at its time limit: ValidatorError, no process left."""
+    binary = _script(tmp_path, "sleep 30")
+    start = time.monotonic()
+    with pytest.raises(ValidatorError, match="did not finish"):
+        run_val(binary, *_texts(), timeout_s=0.3)
+    assert time.monotonic() - start < 5
 
 
 def test_find_val_order(tmp_path: Path) -> None:
@@ -111,3 +155,16 @@ def test_val_accepts_reference_plans(fixture: tuple[str, str]) -> None:
     assert REAL_VAL is not None
     verdict = run_val(REAL_VAL, *(p.read_text() for p in fixture_paths(*fixture)))
     assert verdict.valid, verdict.output_tail
+
+
+@needs_val
+def test_real_val_on_a_10000_step_plan_is_no_verdict(tmp_path: Path) -> None:
+    """Real VAL cannot read a 10,000-step plan: the CLI says so and exits 3, not 1."""
+    assert REAL_VAL is not None
+    d, p, _ = fixture_paths("blocksworld", "p01")
+    long_plan = tmp_path / "long.plan"
+    long_plan.write_text("(pick-up b)\n(put-down b)\n" * 5000)
+    err = io.StringIO()
+    code = main(["validate", str(d), str(p), str(long_plan), "--val", REAL_VAL], io.StringIO(), err)
+    assert code == 3
+    assert "Bad plan description!" in err.getvalue()

@@ -1,0 +1,221 @@
+"""The process runner: deadlines, whole-group clean-up on every exit path, parent death.
+
+Every test starts real processes (a shell, Python) and then looks at /proc to check that no
+process of the program's group is left, and at the scratch root to check no file is.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from nsplan.external.process import ManagedProcess, Workspace, run_process
+from nsplan.external.wheels import find_wheel_file, wheel_installed
+
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc")
+
+
+def group_members(pgid: int) -> list[int]:
+    """Return the live (non-zombie) processes whose process group is ``pgid``."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            members.append(int(entry.name))
+    return members
+
+
+def wait_for(predicate: object, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():  # type: ignore[operator]
+            return True
+        time.sleep(0.02)
+    return False
+
+
+# A program that starts a grandchild (like Fast Downward's driver starting the search),
+# writes both pids, and sleeps.
+FAMILY = textwrap.dedent(
+    """
+    import os, subprocess, sys, time
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    open("pids", "w").write(f"{os.getpid()} {child.pid}")
+    time.sleep(60)
+    """
+)
+
+
+def test_normal_exit_output_and_code(tmp_path: Path) -> None:
+    """A program that exits on its own gives its code and the end of its output."""
+    result = run_process(
+        ["/bin/sh", "-c", "echo out; echo err >&2; exit 7"], cwd=tmp_path, timeout_s=10
+    )
+    assert result.returncode == 7 and not result.timed_out
+    assert result.stdout == "out\n" and result.stderr == "err\n"
+    assert result.tail() == "err"
+    assert 0 < result.wall_time_s < 10
+
+
+def test_tail_keeps_the_end_of_long_output(tmp_path: Path) -> None:
+    """Only the last tail_bytes of a stream are kept; a full pipe can never block."""
+    result = run_process(
+        [sys.executable, "-c", "print('x' * 300000); print('end')"],
+        cwd=tmp_path,
+        tail_bytes=100,
+    )
+    assert result.returncode == 0
+    assert len(result.stdout) == 100 and result.stdout.endswith("end\n")
+
+
+@linux_only
+def test_deadline_kills_the_whole_group(tmp_path: Path) -> None:
+    """At the deadline the program and its children die; no return code, timed_out set."""
+    (tmp_path / "family.py").write_text(FAMILY)
+    start = time.monotonic()
+    result = run_process([sys.executable, "family.py"], cwd=tmp_path, timeout_s=1.0)
+    assert time.monotonic() - start < 4
+    assert result.timed_out and result.returncode is None
+    leader, child = map(int, (tmp_path / "pids").read_text().split())
+    assert wait_for(lambda: not group_members(leader))
+    assert child not in group_members(leader)
+
+
+@linux_only
+def test_children_are_killed_after_a_normal_exit(tmp_path: Path) -> None:
+    """A program that exits but leaves a child running: the child is killed too."""
+    script = "import subprocess, sys; p = subprocess.Popen(['sleep', '60']); print(p.pid)"
+    result = run_process([sys.executable, "-c", script], cwd=tmp_path, timeout_s=10)
+    child = int(result.stdout)
+    assert wait_for(lambda: not Path(f"/proc/{child}").exists() or _zombie(child))
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True
+    return stat[stat.rindex(")") + 2] == "Z"
+
+
+@linux_only
+def test_exception_in_caller_kills_the_group(tmp_path: Path) -> None:
+    """An exception (here KeyboardInterrupt) while the program runs still kills its group."""
+    (tmp_path / "family.py").write_text(FAMILY)
+    with pytest.raises(KeyboardInterrupt):
+        with ManagedProcess([sys.executable, "family.py"], cwd=tmp_path) as proc:
+            assert wait_for(lambda: (tmp_path / "pids").exists())
+            pgid = proc.pid
+            raise KeyboardInterrupt
+    assert wait_for(lambda: not group_members(pgid))
+
+
+def test_infinite_and_huge_timeouts_mean_no_limit(tmp_path: Path) -> None:
+    """inf and 1e10 s are accepted (no OverflowError) and do not stop a short program."""
+    for timeout in (float("inf"), 1e10, None):
+        result = run_process(["/bin/sh", "-c", "exit 3"], cwd=tmp_path, timeout_s=timeout)
+        assert result.returncode == 3 and not result.timed_out
+
+
+def test_memory_limit_applies_in_the_child(tmp_path: Path) -> None:
+    """memory_mb becomes the child's RLIMIT_AS (soft and hard)."""
+    script = "import resource; print(resource.getrlimit(resource.RLIMIT_AS))"
+    result = run_process([sys.executable, "-c", script], cwd=tmp_path, memory_mb=4096)
+    assert result.stdout.strip() == f"({4096 << 20}, {4096 << 20})"
+
+
+@linux_only
+def test_parent_death_signal_is_armed(tmp_path: Path) -> None:
+    """The child's parent-death signal is SIGKILL (read back with prctl in the child)."""
+    script = (
+        "import ctypes, signal; libc = ctypes.CDLL(None); v = ctypes.c_int(); "
+        "libc.prctl(2, ctypes.byref(v), 0, 0, 0); print(v.value)"  # PR_GET_PDEATHSIG
+    )
+    result = run_process([sys.executable, "-c", script], cwd=tmp_path)
+    assert int(result.stdout) == signal.SIGKILL
+    plain = run_process([sys.executable, "-c", script], cwd=tmp_path, die_with_parent=False)
+    assert int(plain.stdout) == 0
+
+
+def test_missing_program_raises_oserror(tmp_path: Path) -> None:
+    """A program that does not exist raises OSError and leaves no guardian behind."""
+    with pytest.raises(OSError):
+        run_process([str(tmp_path / "nope")], cwd=tmp_path)
+
+
+@linux_only
+def test_workspace_is_removed_on_every_path(tmp_path: Path) -> None:
+    """A workspace directory is gone after a normal run, a timeout and an exception."""
+    root = tmp_path / "root"
+    root.mkdir()
+    with Workspace(root=root) as ws:
+        ws.write("in.txt", "hello")
+        assert ws.run(["cat", "in.txt"]).stdout == "hello"
+    with Workspace(root=root) as ws:
+        assert ws.run(["sleep", "30"], timeout_s=0.2).timed_out
+    with pytest.raises(RuntimeError), Workspace(root=root) as ws:
+        raise RuntimeError
+    assert list(root.iterdir()) == []
+
+
+# A Python "nsplan" that runs FAMILY through a workspace and then waits to be killed.
+KILLED_PARENT = textwrap.dedent(
+    """
+    import sys
+    from nsplan.external.process import Workspace
+    with Workspace(root=sys.argv[1]) as ws:
+        ws.write("family.py", sys.argv[2])
+        ws.run([sys.executable, "family.py"])
+    """
+)
+
+
+@linux_only
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
+def test_program_dies_with_its_caller(tmp_path: Path, signum: int) -> None:
+    """When the caller dies, even by SIGKILL, the program's whole group dies and the
+    workspace is removed (by the guardian, since the caller could not)."""
+    root = tmp_path / "root"
+    root.mkdir()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    caller = subprocess.Popen(
+        [sys.executable, "-c", KILLED_PARENT, str(root), FAMILY], env=env, start_new_session=True
+    )
+    try:
+        assert wait_for(lambda: any(root.glob("*/pids")), timeout_s=20)
+        pids = next(root.glob("*/pids")).read_text().split()
+        leader, child = map(int, pids)
+        caller.send_signal(signum)
+        caller.wait(10)
+        assert wait_for(lambda: not group_members(leader))
+        assert wait_for(lambda: list(root.iterdir()) == [])
+    finally:
+        if caller.poll() is None:
+            caller.kill()
+            caller.wait()
+
+
+def test_wheel_lookup_finds_installed_files() -> None:
+    """Files of installed wheels are found through their RECORD, wildcards per path part."""
+    driver = find_wheel_file("up-fast-downward", "up_fast_downward/downward/fast-downward.py")
+    if driver is None:
+        pytest.skip("up-fast-downward is not installed")
+    assert driver.name == "fast-downward.py" and driver.is_file()
+    assert find_wheel_file("up-fast-downward", "up_fast_downward/*/fast-downward.py") == driver
+    assert find_wheel_file("up-fast-downward", "up_fast_downward/*.py-nothing") is None
+    assert find_wheel_file("no-such-distribution-x", "no_such_package_x/a") is None
+    assert wheel_installed("up-fast-downward", "up_fast_downward")
+    assert not wheel_installed("no-such-distribution-x", "no_such_package_x")
