@@ -16,35 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from external.process_support import group_members, is_gone, wait_for
 from nsplan.external.process import ManagedProcess, Workspace, run_process
 from nsplan.external.wheels import find_wheel_file, wheel_installed
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc")
-
-
-def group_members(pgid: int) -> list[int]:
-    """Return the live (non-zombie) processes whose process group is ``pgid``."""
-    members = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            members.append(int(entry.name))
-    return members
-
-
-def wait_for(predicate: object, timeout_s: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():  # type: ignore[operator]
-            return True
-        time.sleep(0.02)
-    return False
 
 
 # A program that starts a grandchild (like Fast Downward's driver starting the search),
@@ -100,15 +76,7 @@ def test_children_are_killed_after_a_normal_exit(tmp_path: Path) -> None:
     script = "import subprocess, sys; p = subprocess.Popen(['sleep', '60']); print(p.pid)"
     result = run_process([sys.executable, "-c", script], cwd=tmp_path, timeout_s=10)
     child = int(result.stdout)
-    assert wait_for(lambda: not Path(f"/proc/{child}").exists() or _zombie(child))
-
-
-def _zombie(pid: int) -> bool:
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return True
-    return stat[stat.rindex(")") + 2] == "Z"
+    assert wait_for(lambda: is_gone(child))
 
 
 @linux_only

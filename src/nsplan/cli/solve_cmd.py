@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
@@ -67,7 +68,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    """Solve, print, write the plan; return 0 solved, 1 unsolved, 3 planner failure."""
+    """Solve, print, write the plan; return 0 solved, 1 unsolved, 3 planner failure.
+
+    SIGTERM and SIGHUP stop the command as Ctrl-C does (the planner's process group is
+    killed and its temporary folder removed); the exit code is then 128 + the signal.
+    """
+    try:
+        with interruptible():
+            return _solve(args, out, err)
+    except Interrupted as exc:
+        print(f"nsplan: {exc}", file=err)
+        return exc.exit_code
+
+
+def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     options = _planner_options(args)
     budget = Budget(time_s=args.time_limit, memory_mb=args.memory_limit)
     task = load_task(args.domain, args.problem)
