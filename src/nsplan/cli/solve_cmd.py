@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import tempfile
+from pathlib import Path
 from typing import Any, TextIO
 
 from nsplan.cli.signals import Interrupted, interruptible
@@ -84,11 +87,20 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     options = _planner_options(args)
     budget = Budget(time_s=args.time_limit, memory_mb=args.memory_limit)
+    if args.output:
+        check_output_path(args.output)  # before planning: never lose a plan to a bad path
     task = load_task(args.domain, args.problem)
     planner = make_planner(args.planner, **options)
     result = planner.solve(task, budget)
     if result.plan is not None and args.output:
-        write_plan(args.output, result.plan, _plan_cost(result, task))
+        try:
+            write_plan(args.output, result.plan, _plan_cost(result, task))
+        except OSError as exc:
+            # The path was fine a moment ago (a full disk, a folder removed meanwhile):
+            # print the plan so that it is not lost, then fail.
+            print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
+            print(f"nsplan: error: cannot write the plan to {args.output}: {exc}", file=err)
+            return _EXIT_FAILURE
     if args.json:
         record = result.to_record()
         record["plan_file"] = args.output
@@ -106,6 +118,30 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             return _EXIT_BAD_INPUT
         return _EXIT_FAILURE
     return _EXIT_SOLVED if result.solved else _EXIT_UNSOLVED
+
+
+def check_output_path(path: str) -> None:
+    """Raise ``ConfigError`` unless a plan file can be created at ``path``.
+
+    The folder must exist and accept a new file; ``path`` must not be a folder. Writability
+    is probed by creating (and removing) a hidden file there, since permission bits do not
+    tell the whole story (root ignores them, a read-only mount does not show in them).
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"-o {path}: is a folder; give a file name for the plan")
+    folder = target.parent
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise ConfigError(f"-o {path}: the folder {folder} {what}")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise ConfigError(
+            f"-o {path}: cannot create a file in {folder} ({exc.strerror or exc})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def _planner_options(args: argparse.Namespace) -> dict[str, Any]:

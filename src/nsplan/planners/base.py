@@ -12,6 +12,7 @@ a missing binary).
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -48,23 +49,44 @@ class Status(enum.Enum):
         return self in (Status.SOLVED_OPTIMAL, Status.SOLVED_SATISFICING)
 
 
+#: The largest finite time limit (about 31.7 years); ``inf`` means no limit.
+MAX_TIME_S = 1e9
+#: The largest memory limit, 1 EiB: larger values overflow the operating system's limit.
+MAX_MEMORY_MB = 1 << 40
+
+
 @dataclass(frozen=True, slots=True)
 class Budget:
     """Resource limits for one planner call.
 
-    ``time_s`` is wall-clock seconds (``None``: no limit); ``memory_mb`` is the address-space
-    limit of the planner process in MiB (``None``: no limit). In-process planners cannot
-    enforce a memory limit and ignore it.
+    ``time_s`` is wall-clock seconds (``None`` or ``inf``: no limit; ``inf`` is stored as
+    ``None``); ``memory_mb`` is the address-space limit of the planner process in MiB
+    (``None``: no limit). In-process planners cannot enforce a memory limit and ignore it.
+    Limits that no clock or operating system can represent (over ``MAX_TIME_S`` or
+    ``MAX_MEMORY_MB``) are a ``ConfigError``, never an ``OverflowError`` later on.
     """
 
     time_s: float | None = 60.0
     memory_mb: int | None = None
 
     def __post_init__(self) -> None:
-        if self.time_s is not None and not self.time_s > 0:
-            raise ConfigError(f"time limit must be positive, got {self.time_s!r} s")
-        if self.memory_mb is not None and not self.memory_mb > 0:
-            raise ConfigError(f"memory limit must be positive, got {self.memory_mb!r} MB")
+        if self.time_s is not None and math.isinf(self.time_s) and self.time_s > 0:
+            object.__setattr__(self, "time_s", None)
+        if self.time_s is not None:
+            if not self.time_s > 0:
+                raise ConfigError(f"time limit must be positive, got {self.time_s!r} s")
+            if self.time_s > MAX_TIME_S:
+                raise ConfigError(
+                    f"time limit {self.time_s:g} s is too large (at most {MAX_TIME_S:g} s); "
+                    "use inf for no limit"
+                )
+        if self.memory_mb is not None:
+            if not self.memory_mb > 0:
+                raise ConfigError(f"memory limit must be positive, got {self.memory_mb!r} MB")
+            if self.memory_mb > MAX_MEMORY_MB:
+                raise ConfigError(
+                    f"memory limit {self.memory_mb} MB is too large (at most {MAX_MEMORY_MB} MB)"
+                )
 
 
 @dataclass(frozen=True, slots=True)

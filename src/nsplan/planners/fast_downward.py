@@ -83,6 +83,12 @@ CONFIGS: dict[str, FDConfig] = {
 
 DEFAULT_ALIAS = "lama-first"
 
+#: The smallest memory limit (MiB) under which Fast Downward can start at all: its
+#: translator is a Python process that needs about 28 MiB of address space before reading a
+#: byte of PDDL (measured with up-fast-downward 1.0.0 on Python 3.11). Below this every run
+#: would fail, so the limit is refused up front instead.
+MIN_MEMORY_MB = 32
+
 # Exit codes of the driver (driver/returncodes.py of Fast Downward).
 _PLAN_FOUND = frozenset({0, 1, 2, 3})  # 1-3: a portfolio found a plan, then ran out
 _PROVEN_UNSOLVABLE = frozenset({10, 11})
@@ -151,10 +157,15 @@ class FastDownward:
             # limit (see _driver_time_limit) is a backstop.
             run = ws.run(self._command(budget), timeout_s=budget.time_s, env=self._environ)
             plans = _read_plans(ws.path)
-        return self._result(run, plans, wall_time_s=self._clock() - start)
+        return self._result(run, budget, plans, wall_time_s=self._clock() - start)
 
     def _check_budget(self, budget: Budget) -> None:
         cfg = self.config
+        if budget.memory_mb is not None and budget.memory_mb < MIN_MEMORY_MB:
+            raise ConfigError(
+                f"memory limit too small: Fast Downward needs at least {MIN_MEMORY_MB} MB to "
+                f"start; got {budget.memory_mb} MB"
+            )
         if cfg.portfolio and (budget.time_s is None or budget.time_s < (cfg.min_time_s or 0)):
             raise ConfigError(
                 f"the portfolio {cfg.name} needs a time limit of at least {cfg.min_time_s:g} s "
@@ -174,7 +185,11 @@ class FastDownward:
         return cmd + ["domain.pddl", "problem.pddl"] + list(self.config.driver_args)
 
     def _result(
-        self, run: ProcessResult, plans: list[tuple[float, Plan]], wall_time_s: float
+        self,
+        run: ProcessResult,
+        budget: Budget,
+        plans: list[tuple[float, Plan]],
+        wall_time_s: float,
     ) -> PlanResult:
         stats = parse_log(run.stdout)
         planner_time = stats.pop("planner_time_s", None)
@@ -189,6 +204,12 @@ class FastDownward:
             message = "" if run.returncode == 0 else _describe_stop(run)
         else:
             status, message = classify_exit(run.returncode, run.timed_out, run.stdout + run.stderr)
+            if status is Status.ERROR and budget.memory_mb is not None and _starved(run):
+                status = Status.OUT_OF_MEMORY
+                message = (
+                    f"memory limit too small: a Fast Downward component could not start within "
+                    f"{budget.memory_mb} MB (exit code {run.returncode})"
+                )
             if status is Status.ERROR:
                 tail = _tail(run.stderr) or _tail(run.stdout)
         return PlanResult(
@@ -256,6 +277,17 @@ def classify_exit(returncode: int | None, killed: bool, log: str = "") -> tuple[
         signum = -returncode if returncode < 0 else 256 - returncode
         return Status.ERROR, f"the planner was killed by signal {signum}"
     return Status.ERROR, f"unexpected exit code {returncode}"
+
+
+def _starved(run: ProcessResult) -> bool:
+    """Tell whether a failed run shows a component that could not even get its memory.
+
+    Under a tight limit Fast Downward's translator dies with a ``MemoryError`` before its
+    own out-of-memory handling is set up (exit 30, not 20), and the dynamic loader cannot
+    map the interpreter at all (exit 127, "failed to map segment").
+    """
+    log = run.stderr + run.stdout
+    return "MemoryError" in log or "failed to map segment" in log
 
 
 def _describe_stop(run: ProcessResult) -> str:
