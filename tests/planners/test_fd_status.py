@@ -51,7 +51,10 @@ EXIT_CLASSES = [
     (23, Status.TIMEOUT),
     (24, Status.TIMEOUT),
     (232, Status.TIMEOUT),  # a child killed by SIGXCPU, passed on by the driver
-    *[(code, Status.ERROR) for code in range(30, 38)],
+    *[(code, Status.ERROR) for code in (30, 32, 35, 36, 37)],
+    # Input errors: the translator (31) or search (33) rejected the input, or the search
+    # does not support the task (34): the planner rejected the input.
+    *[(code, Status.UNSUPPORTED) for code in (31, 33, 34)],
     (0, Status.ERROR),  # "success" without a plan file
     (1, Status.ERROR),  # a Python traceback in the driver
     (247, Status.ERROR),  # SIGKILL: hard CPU limit or the OOM killer, cannot tell
@@ -63,12 +66,13 @@ EXIT_CLASSES = [
 def test_exit_code_without_plan(
     fake_driver: Path, workdir_root: Path, task: Task, code: int, status: Status
 ) -> None:
-    """Every exit-code class without a plan maps to its status; errors keep stderr's tail."""
+    """Every exit-code class without a plan maps to its status; errors and rejections keep
+    stderr's tail."""
     result = run_fake(fake_driver, workdir_root, task, exit=code, stderr="boom\nlast words\n")
     assert result.status is status
     assert result.plan is None and result.exit_code == code
     assert result.message
-    if status is Status.ERROR:
+    if status in (Status.ERROR, Status.UNSUPPORTED):
         assert result.stderr_tail.endswith("last words")
     else:
         assert result.stderr_tail == ""

@@ -11,7 +11,7 @@ import pytest
 from nsplan.cli.main import main
 from nsplan.model import read_plan, validate
 from nsplan.pddl import load_task
-from planners.planner_support import BLOCKS_DOMAIN, DATA, SHARED
+from planners.planner_support import BLOCKS_DOMAIN, DATA, SHARED, fake_environ
 
 
 def run(*argv: str) -> tuple[int, str, str]:
@@ -83,10 +83,11 @@ def test_timeout_exits_1(fd_driver: Path) -> None:
 
 
 def test_rejected_search_string_is_bad_input(fd_driver: Path) -> None:
-    """A --search string Fast Downward rejects is bad input (2), with the planner's stderr."""
+    """A --search string Fast Downward rejects is bad input (2, status 'unsupported': the
+    planner rejected the input), with the planner's stderr."""
     d, p = SHARED / "blocksworld" / "domain.pddl", SHARED / "blocksworld" / "p01.pddl"
     code, out, err = run(str(d), str(p), "--search", "astar(nonexistent())")
-    assert code == 2 and "status: error" in out
+    assert code == 2 and "status: unsupported" in out
     assert "nonexistent" in err
 
 
@@ -118,3 +119,19 @@ def test_missing_planner_exits_3_with_install_hint(tmp_path: Path) -> None:
     d, p = SHARED / "blocksworld" / "domain.pddl", SHARED / "blocksworld" / "p01.pddl"
     code, _, err = run(str(d), str(p), "--fast-downward", str(tmp_path / "fd.py"))
     assert code == 3 and "pip install up-fast-downward" in err
+
+
+@pytest.mark.parametrize("code, exit_code", [(31, 2), (33, 2), (34, 2), (30, 3), (32, 3)])
+def test_planner_rejection_is_bad_input_by_status(
+    fake_driver: Path, monkeypatch: pytest.MonkeyPatch, code: int, exit_code: int
+) -> None:
+    """Fast Downward's input errors (31, 33, 34) come back as status 'unsupported', which
+    the CLI maps to exit 2 whatever the planner; its crashes (30, 32) stay exit 3."""
+    spec = fake_environ(fake_driver.parent, exit=code, stderr="rejected here\n")
+    monkeypatch.setenv("FAKE_FD_SPEC", spec["FAKE_FD_SPEC"])
+    d, p = SHARED / "blocksworld" / "domain.pddl", SHARED / "blocksworld" / "p01.pddl"
+    result_code, out, err = run(str(d), str(p), "--fast-downward", str(fake_driver), "--json")
+    assert result_code == exit_code
+    status = json.loads(out)["status"]
+    assert status == ("unsupported" if exit_code == 2 else "error")
+    assert "rejected here" in err

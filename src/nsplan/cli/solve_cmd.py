@@ -9,17 +9,14 @@ import tempfile
 from pathlib import Path
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode
 from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
 from nsplan.planners import FD_CONFIGS, PLANNERS, Budget, PlanResult, Status, make_planner
-from nsplan.planners.fast_downward import INPUT_ERROR_EXIT_CODES
 
 DEFAULT_TIME_LIMIT_S = 60.0
-
-# Exit codes (see nsplan.cli.main): solved, a definite "no", bad input, a planner failure.
-_EXIT_SOLVED, _EXIT_UNSOLVED, _EXIT_BAD_INPUT, _EXIT_FAILURE = 0, 1, 2, 3
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -100,7 +97,7 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             # print the plan so that it is not lost, then fail.
             print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
             print(f"nsplan: error: cannot write the plan to {args.output}: {exc}", file=err)
-            return _EXIT_FAILURE
+            return ExitCode.FAILURE
     if args.json:
         record = result.to_record()
         record["plan_file"] = args.output
@@ -109,15 +106,21 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         _print_summary(result, out)
         if result.plan is not None and not args.output:
             print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
-    if result.status is Status.ERROR:
+    return _exit_code(result, err)
+
+
+def _exit_code(result: PlanResult, err: TextIO) -> int:
+    """Map a result onto the exit code; explain errors and rejections on ``err``.
+
+    A planner rejecting its input (``UNSUPPORTED``: the PDDL, a --search string, a task the
+    search cannot take) is the user's to fix, so it is bad input, not a planner failure.
+    """
+    if result.status in (Status.ERROR, Status.UNSUPPORTED):
         print(f"nsplan: error: {result.message}", file=err)
         if result.stderr_tail:
             print(f"--- planner stderr (tail) ---\n{result.stderr_tail}", file=err)
-        # Fast Downward rejecting the PDDL or a --search string is the user's input at fault.
-        if result.planner == "fd" and result.exit_code in INPUT_ERROR_EXIT_CODES:
-            return _EXIT_BAD_INPUT
-        return _EXIT_FAILURE
-    return _EXIT_SOLVED if result.solved else _EXIT_UNSOLVED
+        return ExitCode.BAD_INPUT if result.status is Status.UNSUPPORTED else ExitCode.FAILURE
+    return ExitCode.OK if result.solved else ExitCode.NEGATIVE
 
 
 def check_output_path(path: str) -> None:

@@ -6,7 +6,6 @@ import argparse
 import json
 from typing import Any, TextIO
 
-from nsplan.external.val import find_val, run_val
 from nsplan.model import read_plan, validate
 from nsplan.pddl import load_task, read_text
 
@@ -56,6 +55,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     verdict: dict[str, Any] = {"nsplan": report.to_json()}
     valid = report.valid
     if args.val is not None:
+        from nsplan.external.val import find_val, run_val  # the runner only when asked
+
         binary = find_val(args.val or None)
         val = run_val(binary, read_text(args.domain), read_text(args.problem), read_text(args.plan))
         verdict["val"] = val.to_record()

@@ -95,8 +95,15 @@ _PROVEN_UNSOLVABLE = frozenset({10, 11})
 _INCOMPLETE = frozenset({12, 13})  # 13: unsolvable within a cost bound only: no proof
 _OUT_OF_MEMORY = frozenset({20, 22})
 _OUT_OF_TIME = frozenset({21, 23, 24})  # 24: some searches out of memory, the last of time
-#: The planner rejected its input (the PDDL, or a --search string): the user's to fix.
-INPUT_ERROR_EXIT_CODES = frozenset({31, 33})  # translate / search input error
+#: The planner rejected its input: the PDDL (31), a --search string (33), or a task the
+#: chosen search does not support (34, e.g. conditional effects for a heuristic without
+#: them). These map to ``Status.UNSUPPORTED``: the user's to fix, not a crash.
+INPUT_ERROR_EXIT_CODES = frozenset({31, 33, 34})
+_REJECTED_BY = {
+    31: "the translator rejected the PDDL",
+    33: "the search rejected its input or options",
+    34: "the search configuration does not support this task",
+}
 _SIGXCPU_EXIT = 256 - signal.SIGXCPU  # the driver passes a child's signal on as -signum
 _SIGKILL_EXIT = 256 - signal.SIGKILL
 
@@ -210,7 +217,7 @@ class FastDownward:
                     f"memory limit too small: a Fast Downward component could not start within "
                     f"{budget.memory_mb} MB (exit code {run.returncode})"
                 )
-            if status is Status.ERROR:
+            if status in (Status.ERROR, Status.UNSUPPORTED):
                 tail = _tail(run.stderr) or _tail(run.stdout)
         return PlanResult(
             status,
@@ -243,7 +250,8 @@ def classify_exit(returncode: int | None, killed: bool, log: str = "") -> tuple[
     """Map a driver run that produced no plan onto a status and a one-line message.
 
     Only exit codes 10 (the translator proved the goal unreachable) and 11 (a complete
-    search exhausted the state space) count as proofs of unsolvability.
+    search exhausted the state space) count as proofs of unsolvability. Input errors
+    (``INPUT_ERROR_EXIT_CODES``) are ``UNSUPPORTED``; other codes 30-39 are crashes.
     """
     if killed:
         return Status.TIMEOUT, "wall-clock limit reached; nsplan stopped the planner"
@@ -266,6 +274,8 @@ def classify_exit(returncode: int | None, killed: bool, log: str = "") -> tuple[
         return Status.TIMEOUT, "the portfolio had no time left to run any search"
     if returncode in _PLAN_FOUND:
         return Status.ERROR, f"exit code {returncode} but no plan file was written"
+    if returncode in INPUT_ERROR_EXIT_CODES:
+        return Status.UNSUPPORTED, f"{_REJECTED_BY[returncode]} (exit code {returncode})"
     if 30 <= returncode <= 39:
         return Status.ERROR, f"the planner failed (exit code {returncode})"
     if returncode == _SIGKILL_EXIT or returncode == -signal.SIGKILL:
