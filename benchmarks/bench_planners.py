@@ -4,9 +4,12 @@
    the time Fast Downward itself reports ("Planner time", CPU seconds of its driver,
    translator and search). The subgoal planner makes one such call per subgoal.
 2. ``lama-first`` versus ``seq-opt-fdss-1`` on random blocksworld problems of growing size.
+3. The process runner's own cost per program start (``/bin/true``): plain
+   ``subprocess.run``, the runner without its guardian, with it (the default: one more
+   ``/bin/sh``), and with the parent-death signal (a ``preexec_fn``, so fork, not vfork).
 
-Run: ``.venv/bin/python benchmarks/bench_planners.py [--quick]``. Figures depend on the
-machine and its load; the script prints what it ran on.
+Run: ``.venv/bin/python benchmarks/bench_planners.py [--quick | --overhead-only]``. Figures
+depend on the machine and its load; the script prints what it ran on.
 """
 
 from __future__ import annotations
@@ -128,6 +131,48 @@ def bench_overhead(calls: int) -> None:
     print()
 
 
+def bench_runner(calls: int, ballast_mb: int = 0) -> None:
+    """Time program starts; ``ballast_mb`` of touched memory stands in for a loaded model
+    (fork copies the page tables of all of it, vfork none)."""
+    try:
+        from nsplan.external.process import run_process
+    except ImportError:  # a checkout from before the runner existed
+        print("## Process runner: not in this checkout\n")
+        return
+    ballast = bytearray(ballast_mb << 20)
+    for i in range(0, len(ballast), 4096):
+        ballast[i] = 1
+    print(
+        f"## Process runner cost per program start (/bin/true, {calls} calls each, "
+        f"{ballast_mb} MB of extra memory in nsplan)"
+    )
+    with tempfile.TemporaryDirectory(prefix="nsplan-bench-") as tmp:
+        variants = {
+            "subprocess.run (vfork, no guard)": lambda: subprocess.run(["/bin/true"], cwd=tmp),
+            "run_process(die_with_parent=False)": lambda: run_process(
+                ["/bin/true"], cwd=tmp, timeout_s=10, die_with_parent=False
+            ),
+            "run_process() (guardian: the default)": lambda: run_process(
+                ["/bin/true"], cwd=tmp, timeout_s=10
+            ),
+            "run_process(parent_death_signal=True)": lambda: run_process(
+                ["/bin/true"], cwd=tmp, timeout_s=10, parent_death_signal=True
+            ),
+        }
+        times: dict[str, list[float]] = {name: [] for name in variants}
+        for _ in range(calls):
+            for name, call in variants.items():  # interleaved: load drift hits all alike
+                t0 = time.perf_counter()
+                call()
+                times[name].append(time.perf_counter() - t0)
+    for name, xs in times.items():
+        print(
+            f"  {name:<38} median {statistics.median(xs) * 1e3:7.2f} ms   "
+            f"p90 {pct(xs, 0.9) * 1e3:7.2f} ms"
+        )
+    print()
+
+
 def bench_configs(sizes: list[int], seeds: int, opt_budget: float, opt_max: int) -> None:
     print(
         f"## lama-first vs seq-opt-fdss-1 on random blocksworld ({seeds} seeds per size; "
@@ -177,6 +222,9 @@ def bench_configs(sizes: list[int], seeds: int, opt_budget: float, opt_max: int)
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer calls and sizes")
+    parser.add_argument(
+        "--overhead-only", action="store_true", help="only the per-call overhead sections"
+    )
     args = parser.parse_args()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
@@ -185,11 +233,18 @@ def main() -> int:
         f"{FastDownward().driver.parent.parent.name}"
     )
     print()
-    if args.quick:
+    if args.overhead_only:
+        bench_overhead(calls=40)
+        bench_runner(calls=100)
+        bench_runner(calls=50, ballast_mb=500)
+    elif args.quick:
         bench_overhead(calls=10)
+        bench_runner(calls=20)
         bench_configs([4, 6, 8], seeds=2, opt_budget=20.0, opt_max=8)
     else:
         bench_overhead(calls=40)
+        bench_runner(calls=100)
+        bench_runner(calls=50, ballast_mb=500)
         bench_configs([4, 6, 8, 10, 12, 15, 20, 30, 40], seeds=3, opt_budget=30.0, opt_max=20)
     return 0
 

@@ -106,15 +106,16 @@ def test_memory_limit_applies_in_the_child(tmp_path: Path) -> None:
 
 
 @linux_only
-def test_parent_death_signal_is_armed(tmp_path: Path) -> None:
-    """The child's parent-death signal is SIGKILL (read back with prctl in the child)."""
+def test_parent_death_signal_is_armed_when_asked(tmp_path: Path) -> None:
+    """parent_death_signal=True arms SIGKILL as the child's parent-death signal (read back
+    with prctl in the child); by default none is armed (the guardian does that job)."""
     script = (
         "import ctypes, signal; libc = ctypes.CDLL(None); v = ctypes.c_int(); "
         "libc.prctl(2, ctypes.byref(v), 0, 0, 0); print(v.value)"  # PR_GET_PDEATHSIG
     )
-    result = run_process([sys.executable, "-c", script], cwd=tmp_path)
-    assert int(result.stdout) == signal.SIGKILL
-    plain = run_process([sys.executable, "-c", script], cwd=tmp_path, die_with_parent=False)
+    armed = run_process([sys.executable, "-c", script], cwd=tmp_path, parent_death_signal=True)
+    assert int(armed.stdout) == signal.SIGKILL
+    plain = run_process([sys.executable, "-c", script], cwd=tmp_path)
     assert int(plain.stdout) == 0
 
 

@@ -10,16 +10,22 @@ goes through here, so the guarantees are written once:
   exception such as ``KeyboardInterrupt`` or the CLI's SIGTERM/SIGHUP handler) the whole
   group gets SIGKILL, also after a normal exit, before the program is reaped (so its process
   group id cannot have been reused by then).
-- **Dies with nsplan, even on SIGKILL.** On Linux the program gets a parent-death signal
-  (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, checked against the ``getppid`` race). That signal
-  reaches the direct child only, not its children, so a *guardian* (``/bin/sh`` blocked on
-  the read end of a pipe whose write end only nsplan holds) wakes when nsplan's end closes
-  (which the kernel does however nsplan dies), kills the group and removes the scratch
-  directory. On a normal exit nsplan stops the guardian first.
+- **Dies with nsplan, even on SIGKILL.** A *guardian* (``/bin/sh``, in a session of its
+  own, started before the program) blocks on the read end of a pipe whose write end only
+  nsplan holds. The kernel closes that end however nsplan dies, SIGKILL included; the
+  guardian then kills the program's whole group and removes the scratch directory. On a
+  normal exit nsplan stops the guardian first. Linux's parent-death signal
+  (``prctl(PR_SET_PDEATHSIG)``) is available too (``parent_death_signal=True``, checked
+  against the ``getppid`` race) but off by default: it reaches only the direct child, not
+  the translator and search that Fast Downward's driver starts, and setting it needs a
+  ``preexec_fn``, which makes ``subprocess`` fork the whole nsplan process instead of using
+  vfork: measured 8 ms more per start from a small process and 40 ms more from one holding
+  500 MB (a loaded model), against about 5 ms for the guardian (docs/readme/proc.md).
 - **Deadline.** A wall-clock limit; at the deadline the group is killed and the result says
   ``timed_out``. Waiting uses a pidfd on Linux, so the caller wakes the moment the program
   exits (``Popen.wait`` with a timeout polls with sleeps of up to 50 ms).
-- **Memory.** ``memory_mb`` sets ``RLIMIT_AS`` in the child before it starts.
+- **Memory.** ``memory_mb`` sets ``RLIMIT_AS`` in the child before it starts (this one does
+  need a ``preexec_fn``).
 - **Output** goes to unnamed temporary files, not pipes: a chatty program cannot block on a
   full pipe, no reader thread is needed, and nothing is left on disk even after a SIGKILL.
   The result keeps the last ``tail_bytes`` of each stream.
@@ -31,10 +37,10 @@ The library installs no signal handlers (no global state): a command-line entry 
 wants SIGTERM handled like Ctrl-C turns it into an exception (see ``nsplan.cli.signals``),
 and the clean-up above then runs as the exception unwinds.
 
-``preexec_fn`` (needed for the parent-death signal and the memory limit) makes ``subprocess``
-fork instead of using ``posix_spawn``; the measured cost is in docs/readme/proc.md. Note
-that Linux's parent-death signal follows the *thread* that started the child: the runner
-waits for the program in that same thread, so this never fires early.
+Linux's parent-death signal follows the *thread* that started the child: the runner waits
+for the program in that same thread, so it never fires early. The guardian has one blind
+spot: a process forked from nsplan without exec (``multiprocessing``'s fork start method)
+inherits the pipe's write end, and while it lives the guardian does not wake.
 """
 
 from __future__ import annotations
@@ -61,7 +67,10 @@ DEFAULT_TAIL_BYTES: Final = 8 << 20
 _PR_SET_PDEATHSIG: Final = 1
 # select() cannot take a timeout beyond the platform's time_t: wait in slices of a day.
 _MAX_WAIT_SLICE_S: Final = 86_400.0
-_GUARDIAN_SCRIPT: Final = 'read _ ; kill -9 -"$1" 2>/dev/null; [ -n "$2" ] && rm -rf -- "$2"'
+# The guardian learns the group to kill from its first line, then waits for end-of-file.
+_GUARDIAN_SCRIPT: Final = (
+    'read pgid && { read _ ; kill -9 -"$pgid" 2>/dev/null; }; [ -n "$1" ] && rm -rf -- "$1"'
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,6 +111,7 @@ class ManagedProcess:
         env: Mapping[str, str] | None = None,
         memory_mb: int | None = None,
         die_with_parent: bool = True,
+        parent_death_signal: bool = False,
         scratch: str | os.PathLike[str] | None = None,
         tail_bytes: int = DEFAULT_TAIL_BYTES,
         clock: Callable[[], float] = time.monotonic,
@@ -113,6 +123,7 @@ class ManagedProcess:
         self._env = None if env is None else dict(env)
         self._memory_mb = memory_mb
         self._die_with_parent = die_with_parent
+        self._parent_death_signal = parent_death_signal
         self._scratch = None if scratch is None else Path(scratch)
         self._tail_bytes = tail_bytes
         self._clock = clock
@@ -148,6 +159,8 @@ class ManagedProcess:
         self._out = tempfile.TemporaryFile()
         self._err = tempfile.TemporaryFile()
         try:
+            if self._die_with_parent:
+                self._start_guardian()  # first, so that no moment is left unguarded
             self._started = self._clock()
             self._proc = subprocess.Popen(
                 self.argv,
@@ -157,20 +170,20 @@ class ManagedProcess:
                 stdout=self._out,
                 stderr=self._err,
                 start_new_session=True,
-                preexec_fn=_child_setup(self._die_with_parent, self._memory_mb),
+                preexec_fn=_child_setup(self._parent_death_signal, self._memory_mb),
             )
-            if self._die_with_parent:
-                self._start_guardian(self._proc.pid)
+            if self._guard_fd is not None:
+                os.write(self._guard_fd, f"{self._proc.pid}\n".encode())
         except BaseException:
             self.stop()
             raise
 
-    def _start_guardian(self, pgid: int) -> None:
+    def _start_guardian(self) -> None:
         read_fd, write_fd = os.pipe()  # both ends are close-on-exec in this process
         self._guard_fd = write_fd
         try:
             self._guardian = subprocess.Popen(
-                ["/bin/sh", "-c", _GUARDIAN_SCRIPT, "nsplan-guard", str(pgid), self._scratch or ""],
+                ["/bin/sh", "-c", _GUARDIAN_SCRIPT, "nsplan-guard", self._scratch or ""],
                 stdin=read_fd,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
@@ -279,6 +292,7 @@ def run_process(
     memory_mb: int | None = None,
     env: Mapping[str, str] | None = None,
     die_with_parent: bool = True,
+    parent_death_signal: bool = False,
     scratch: str | os.PathLike[str] | None = None,
     tail_bytes: int = DEFAULT_TAIL_BYTES,
 ) -> ProcessResult:
@@ -296,6 +310,7 @@ def run_process(
         env=env,
         memory_mb=memory_mb,
         die_with_parent=die_with_parent,
+        parent_death_signal=parent_death_signal,
         scratch=scratch,
         tail_bytes=tail_bytes,
     ) as process:
@@ -368,13 +383,13 @@ class Workspace:
 # -- helpers -------------------------------------------------------------------------------
 
 
-def _child_setup(die_with_parent: bool, memory_mb: int | None) -> Callable[[], None] | None:
+def _child_setup(parent_death_signal: bool, memory_mb: int | None) -> Callable[[], None] | None:
     """Return the function the child runs between fork and exec, or None if none is needed.
 
     Everything it uses is prepared here, in the parent: the child of a threaded process
     should not load libraries or import modules.
     """
-    prctl = _load_prctl() if die_with_parent else None
+    prctl = _load_prctl() if parent_death_signal else None
     if prctl is None and memory_mb is None:
         return None
     parent = os.getpid()
