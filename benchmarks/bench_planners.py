@@ -173,6 +173,44 @@ def bench_runner(calls: int, ballast_mb: int = 0) -> None:
     print()
 
 
+def bench_runner_on_fd(calls: int) -> None:
+    """The same Fast Downward command, paired per sub-problem: bare ``subprocess.run``
+    versus the runner without and with its guardian. Pairing cancels most load drift."""
+    try:
+        from nsplan.external.process import run_process
+    except ImportError:
+        return
+    print(f"## Runner on real Fast Downward calls ({calls} sub-problems, paired, lama-first)")
+    task = blocksworld(8, seed=11)
+    fd = FastDownward("lama-first")
+    cmd = [sys.executable, str(fd.driver), "--overall-time-limit", "31s"]
+    cmd += ["--alias", "lama-first", "domain.pddl", "problem.pddl"]
+    names = ("bare subprocess.run", "run_process(die_with_parent=False)", "run_process()")
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for i, (state, goal) in enumerate(random_subproblems(task, calls, seed=5)):
+        with tempfile.TemporaryDirectory(prefix="nsplan-bench-") as tmp:
+            (Path(tmp) / "domain.pddl").write_text(task.domain_pddl)
+            (Path(tmp) / "problem.pddl").write_text(make_subtask(task, state, goal).problem_pddl())
+            order = names if i % 2 == 0 else names[::-1]
+            for name in order:
+                t0 = time.perf_counter()
+                if name == names[0]:
+                    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+                    subprocess.run(cmd, cwd=tmp, check=False, **quiet)  # type: ignore[call-overload]
+                else:
+                    run_process(cmd, cwd=tmp, timeout_s=30, die_with_parent=name == names[2])
+                times[name].append(time.perf_counter() - t0)
+    bare = times[names[0]]
+    for name in names:
+        xs = times[name]
+        extra = [x - b for x, b in zip(xs, bare, strict=True)]
+        print(
+            f"  {name:<36} median {statistics.median(xs) * 1e3:8.2f} ms   "
+            f"paired extra over bare: median {statistics.median(extra) * 1e3:6.2f} ms"
+        )
+    print()
+
+
 def bench_configs(sizes: list[int], seeds: int, opt_budget: float, opt_max: int) -> None:
     print(
         f"## lama-first vs seq-opt-fdss-1 on random blocksworld ({seeds} seeds per size; "
@@ -235,6 +273,7 @@ def main() -> int:
     print()
     if args.overhead_only:
         bench_overhead(calls=40)
+        bench_runner_on_fd(calls=30)
         bench_runner(calls=100)
         bench_runner(calls=50, ballast_mb=500)
     elif args.quick:
@@ -243,6 +282,7 @@ def main() -> int:
         bench_configs([4, 6, 8], seeds=2, opt_budget=20.0, opt_max=8)
     else:
         bench_overhead(calls=40)
+        bench_runner_on_fd(calls=30)
         bench_runner(calls=100)
         bench_runner(calls=50, ballast_mb=500)
         bench_configs([4, 6, 8, 10, 12, 15, 20, 30, 40], seeds=3, opt_budget=30.0, opt_max=20)

@@ -188,3 +188,24 @@ def test_wheel_lookup_finds_installed_files() -> None:
     assert find_wheel_file("no-such-distribution-x", "no_such_package_x/a") is None
     assert wheel_installed("up-fast-downward", "up_fast_downward")
     assert not wheel_installed("no-such-distribution-x", "no_such_package_x")
+
+
+def test_server_style_stop_sends_sigterm_first(tmp_path: Path) -> None:
+    """stop(grace_s) lets a server shut down on SIGTERM before the group is killed."""
+    script = textwrap.dedent(
+        """
+        import signal, sys, time
+        def bye(*_):
+            open("stopped", "w").write("clean")
+            sys.exit(0)
+        signal.signal(signal.SIGTERM, bye)
+        open("ready", "w").write("")
+        time.sleep(60)
+        """
+    )
+    with ManagedProcess([sys.executable, "-c", script], cwd=tmp_path) as server:
+        assert wait_for(lambda: (tmp_path / "ready").exists(), timeout_s=20)
+        assert server.poll() is None
+        server.stop(grace_s=10)
+        assert server.result().returncode == 0
+    assert (tmp_path / "stopped").read_text() == "clean"

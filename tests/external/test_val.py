@@ -64,10 +64,10 @@ def test_verdict_needs_exit_code_and_verdict_line_to_agree(
     [
         # What VAL prints, exiting 0, for a plan it cannot read (any plan of 10,000+ steps).
         ("echo 'Checking plan: plan.txt'; echo 'Bad plan description!'; exit 0", "could not read"),
-        ("exit 0", "without a verdict"),  # --val /bin/true
-        ("echo 'Plan valid'; exit 2", "without a verdict"),
-        ("echo 'Plan invalid'; exit 0", "without a verdict"),
-        ("echo 'Plan valid'; echo 'Plan invalid'; exit 1", "without a verdict"),
+        ("exit 0", "no verdict line"),  # --val /bin/true
+        ("echo 'Plan valid'; exit 2", "contradict"),
+        ("echo 'Plan invalid'; exit 0", "contradict"),
+        ("echo 'Plan valid'; echo 'Plan invalid'; exit 1", "contradict"),
         ("echo 'Segmentation fault'; kill -SEGV $$", "signal 11"),
     ],
 )
@@ -88,7 +88,7 @@ def test_cli_reports_no_verdict_as_tool_failure(tmp_path: Path) -> None:
     err = io.StringIO()
     code = main(["validate", str(d), str(p), str(plan), "--val", true], io.StringIO(), err)
     assert code == 3
-    assert "without a verdict" in err.getvalue()
+    assert "no verdict line" in err.getvalue()
 
 
 def test_val_timeout_is_a_validator_error(tmp_path: Path) -> None:

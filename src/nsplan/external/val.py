@@ -126,12 +126,14 @@ def read_verdict(run: ProcessResult, binary: str) -> ValVerdict:
 def _no_verdict(binary: str, code: int | None, lines: set[str], tail: str) -> str:
     if _UNREADABLE_PLAN in lines:
         why = (
-            "VAL could not read the plan ('Bad plan description!'; VAL prints this for "
-            "every plan of 10,000 steps or more)"
+            "it could not read the plan ('Bad plan description!'; VAL says this of every "
+            "plan of 10,000 steps or more)"
         )
     elif code is not None and code < 0:
-        why = f"VAL was killed by signal {-code}"
+        why = f"it was killed by signal {-code}"
+    elif any(line in lines for line in (_VALID, *_INVALID)):
+        why = f"its verdict lines and its exit code {code} contradict each other"
     else:
-        why = f"VAL exited with code {code} without a verdict nsplan can read"
+        why = f"it exited with code {code} and no verdict line nsplan can read"
     shown = f"; its output ends:\n{tail}" if tail else "; it printed nothing"
-    return f"{why}: no verdict from {binary}{shown}"
+    return f"no verdict from VAL ({binary}): {why}{shown}"
