@@ -160,17 +160,30 @@ def bench_runner(calls: int, ballast_mb: int = 0) -> None:
             ),
         }
         times: dict[str, list[float]] = {name: [] for name in variants}
+        cpu: dict[str, float] = dict.fromkeys(variants, 0.0)
         for _ in range(calls):
             for name, call in variants.items():  # interleaved: load drift hits all alike
+                c0 = _cpu_s()
                 t0 = time.perf_counter()
                 call()
                 times[name].append(time.perf_counter() - t0)
+                cpu[name] += _cpu_s() - c0
     for name, xs in times.items():
         print(
-            f"  {name:<38} median {statistics.median(xs) * 1e3:7.2f} ms   "
-            f"p90 {pct(xs, 0.9) * 1e3:7.2f} ms"
+            f"  {name:<38} wall median {statistics.median(xs) * 1e3:6.2f} ms   "
+            f"p90 {pct(xs, 0.9) * 1e3:6.2f} ms   CPU (nsplan + children) "
+            f"{cpu[name] / calls * 1e3:5.2f} ms"
         )
     print()
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and its reaped children: unlike wall time, load-free."""
+    import resource
+
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def bench_runner_on_fd(calls: int) -> None:

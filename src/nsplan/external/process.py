@@ -196,24 +196,27 @@ class ManagedProcess:
         """Stop the program's whole group (SIGTERM first if ``grace_s`` > 0), reap it.
 
         Safe to call more than once and after the program exited on its own. The guardian
-        goes first, while the program is still unreaped, so the guardian can never signal a
-        process group id that the system has since given to someone else.
+        gets SIGKILL before the program is reaped (once sent, it runs no more code), so it
+        can never signal a process group id the system has since given to someone else; it
+        is reaped last, so waiting for it to die is not on the caller's critical path.
         """
-        if self._guardian is not None:
-            _kill_and_reap(self._guardian)
-            self._guardian = None
+        proc = self._proc
+        if proc is not None and proc.returncode is None and grace_s > 0 and self.poll() is None:
+            _signal_group(proc.pid, signal.SIGTERM)
+            self.wait(grace_s)
+        guardian, self._guardian = self._guardian, None
+        if guardian is not None:
+            guardian.kill()
         if self._guard_fd is not None:
             os.close(self._guard_fd)
             self._guard_fd = None
-        proc = self._proc
         if proc is not None and proc.returncode is None:
-            if grace_s > 0 and self.poll() is None:
-                _signal_group(proc.pid, signal.SIGTERM)
-                self.wait(grace_s)
             _signal_group(proc.pid, signal.SIGKILL)
             self._returncode = proc.wait()
             if self._ended is None:
                 self._ended = self._clock()
+        if guardian is not None:
+            guardian.wait()
         if self._out is not None and self._err is not None:
             # The group is dead: nothing writes any more. Keep the tails, drop the files.
             self._final_output = self._read_output()
@@ -452,14 +455,6 @@ def _signal_group(pgid: int, signum: int) -> None:
         os.killpg(pgid, signum)
     except (ProcessLookupError, PermissionError):
         pass
-
-
-def _kill_and_reap(proc: subprocess.Popen[bytes]) -> None:
-    try:
-        proc.kill()
-    except ProcessLookupError:
-        pass
-    proc.wait()
 
 
 def _read_tail(stream: IO[bytes] | None, limit: int) -> str:
