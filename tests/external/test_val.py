@@ -168,3 +168,11 @@ def test_real_val_on_a_10000_step_plan_is_no_verdict(tmp_path: Path) -> None:
     code = main(["validate", str(d), str(p), str(long_plan), "--val", REAL_VAL], io.StringIO(), err)
     assert code == 3
     assert "Bad plan description!" in err.getvalue()
+
+
+def test_old_import_path_is_the_same_adapter() -> None:
+    """nsplan.model.val re-exports the adapter itself (kept for callers not yet moved)."""
+    import nsplan.external.val as new
+    import nsplan.model.val as old
+
+    assert old.run_val is new.run_val and old.find_val is new.find_val

@@ -111,12 +111,13 @@ def test_out_of_memory_is_reported_as_such(make_fd: MakeFD) -> None:
     assert result.status is Status.OUT_OF_MEMORY, result.message
 
 
-def test_crash_is_an_error_with_stderr_tail(make_fd: MakeFD) -> None:
-    """A search string the planner rejects comes back as an error carrying its stderr."""
+def test_rejected_search_is_unsupported_with_stderr_tail(make_fd: MakeFD) -> None:
+    """A search string the planner rejects comes back as UNSUPPORTED (the planner rejected
+    the input; it used to be ERROR) carrying its stderr."""
     result = make_fd(search="astar(nonexistent())").solve(
         shared_task("blocksworld", "p01.pddl"), Budget(20.0)
     )
-    assert result.status is Status.ERROR
+    assert result.status is Status.UNSUPPORTED
     assert result.exit_code == 33
     assert "nonexistent" in result.stderr_tail
 
