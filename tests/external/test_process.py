@@ -6,6 +6,7 @@ process of the program's group is left, and at the scratch root to check no file
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -44,6 +45,9 @@ def test_normal_exit_output_and_code(tmp_path: Path) -> None:
     assert result.stdout == "out\n" and result.stderr == "err\n"
     assert result.tail() == "err"
     assert 0 < result.wall_time_s < 10
+    record = result.to_record()
+    assert record["returncode"] == 7 and record["output_tail"] == "err"
+    assert json.loads(json.dumps(record)) == record
 
 
 def test_tail_keeps_the_end_of_long_output(tmp_path: Path) -> None:

@@ -94,6 +94,16 @@ class ProcessResult:
         text = self.stderr.strip() or self.stdout.strip()
         return "\n".join(text.splitlines()[-lines:])
 
+    def to_record(self) -> dict[str, object]:
+        """Return a JSON-able record: the command, how it ended and the end of its output."""
+        return {
+            "argv": list(self.argv),
+            "returncode": self.returncode,
+            "timed_out": self.timed_out,
+            "wall_time_s": self.wall_time_s,
+            "output_tail": self.tail(),
+        }
+
 
 class ManagedProcess:
     """A started program, owned by the ``with`` block that started it.
