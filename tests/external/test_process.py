@@ -213,3 +213,20 @@ def test_server_style_stop_sends_sigterm_first(tmp_path: Path) -> None:
         server.stop(grace_s=10)
         assert server.result().returncode == 0
     assert (tmp_path / "stopped").read_text() == "clean"
+
+
+def test_wheel_lookup_falls_back_to_the_package_folder_without_importing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Without a RECORD (no distribution), the file is found in the package's folder, which
+    is located without running the package's __init__."""
+    package = tmp_path / "nsplan_fake_pkg"
+    (package / "data").mkdir(parents=True)
+    (package / "__init__.py").write_text("raise RuntimeError('must not be imported')\n")
+    (package / "data" / "b.bin").write_text("")
+    (package / "data" / "a.bin").write_text("")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    found = find_wheel_file("nsplan-fake-dist", "nsplan_fake_pkg/data/*.bin")
+    assert found == (package / "data" / "a.bin").resolve()  # sorted: the same on every run
+    assert "nsplan_fake_pkg" not in sys.modules
+    assert wheel_installed("nsplan-fake-dist", "nsplan_fake_pkg")
