@@ -110,3 +110,24 @@ def test_bad_output_path_is_refused_before_planning(
     assert not argv_out.exists(), "the planner ran although the output path was unusable"
     after = set(target.parent.iterdir()) if target.parent.is_dir() else set()
     assert after == before
+
+
+def test_plan_that_cannot_be_written_is_printed_not_lost(
+    fake_driver: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """If the -o folder disappears while the planner runs, the plan is printed, the error
+    names the file, the exit code is 3, and no temporary plan file is left."""
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    plan = "(unstack c a)\n(put-down c)\n; cost = 2 (unit cost)\n"
+    spec = fake_environ(fake_driver.parent, plans={"sas_plan": plan})
+    monkeypatch.setenv("FAKE_FD_SPEC", spec["FAKE_FD_SPEC"])
+    # A driver that also removes the output folder, as a user or a clean-up job might.
+    real = fake_driver.read_text()
+    fake_driver.write_text(f"import shutil\nshutil.rmtree({str(out_dir)!r})\n" + real)
+    target = out_dir / "p.plan"
+    code, out, err = run("-o", str(target), "--fast-downward", str(fake_driver))
+    assert code == 3
+    assert "(unstack c a)" in out and "(put-down c)" in out
+    assert f"cannot write the plan to {target}" in err and "Traceback" not in err
+    assert not out_dir.exists()

@@ -68,7 +68,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    """Solve, print, write the plan; return 0 solved, 1 unsolved, 3 planner failure.
+    """Solve, print, write the plan; return 0 solved, 1 unsolved, 2 bad input (also a
+    planner rejecting its input), 3 planner failure or a plan file that cannot be written.
 
     SIGTERM and SIGHUP stop the command as Ctrl-C does (the planner's process group is
     killed and its temporary folder removed); the exit code is then 128 + the signal.
@@ -89,23 +90,25 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     task = load_task(args.domain, args.problem)
     planner = make_planner(args.planner, **options)
     result = planner.solve(task, budget)
+    write_error: OSError | None = None
     if result.plan is not None and args.output:
         try:
             write_plan(args.output, result.plan, _plan_cost(result, task))
         except OSError as exc:
-            # The path was fine a moment ago (a full disk, a folder removed meanwhile):
-            # print the plan so that it is not lost, then fail.
-            print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
-            print(f"nsplan: error: cannot write the plan to {args.output}: {exc}", file=err)
-            return ExitCode.FAILURE
+            # The path was fine before planning (now a full disk, a folder removed
+            # meanwhile): the plan is printed below so that it is not lost, then we fail.
+            write_error = exc
     if args.json:
         record = result.to_record()
-        record["plan_file"] = args.output
+        record["plan_file"] = args.output if write_error is None else None
         print(json.dumps(record, indent=2, sort_keys=True), file=out)
     else:
         _print_summary(result, out)
-        if result.plan is not None and not args.output:
+        if result.plan is not None and (not args.output or write_error is not None):
             print(format_plan(result.plan, _plan_cost(result, task)), end="", file=out)
+    if write_error is not None:
+        print(f"nsplan: error: cannot write the plan to {args.output}: {write_error}", file=err)
+        return ExitCode.FAILURE
     return _exit_code(result, err)
 
 
