@@ -2,13 +2,38 @@
 
 The stable surface is re-exported here; everything else is reachable through the subpackages
 (``nsplan.pddl``, ``nsplan.model``, ``nsplan.planners``, ``nsplan.llm``, ``nsplan.domains``).
+
+The re-exports are loaded on first use (PEP 562 ``__getattr__``), not at import: every
+``import nsplan.x`` runs this file first, so an eager import here would make each command of
+the command line load the PDDL parser and the model layer whether it needs them or not.
+``from nsplan import load_task`` works as before.
 """
 
-from nsplan.errors import NsplanError
-from nsplan.model import Literal, Plan, PlanStep, Task, ValidationReport, parse_plan, validate
-from nsplan.pddl import load_task, parse_task
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the type checker sees the real names; at run time __getattr__ loads them
+    from nsplan.errors import NsplanError
+    from nsplan.model import Literal, Plan, PlanStep, Task, ValidationReport, parse_plan, validate
+    from nsplan.pddl import load_task, parse_task
 
 __version__ = "0.1.0"
+
+#: Public name -> the module that defines it (read by ``__getattr__``).
+_EXPORTS: dict[str, str] = {
+    "Literal": "nsplan.model",
+    "NsplanError": "nsplan.errors",
+    "Plan": "nsplan.model",
+    "PlanStep": "nsplan.model",
+    "Task": "nsplan.model",
+    "ValidationReport": "nsplan.model",
+    "load_task": "nsplan.pddl",
+    "parse_plan": "nsplan.model",
+    "parse_task": "nsplan.pddl",
+    "validate": "nsplan.model",
+}
 
 __all__ = [
     "Literal",
@@ -23,3 +48,18 @@ __all__ = [
     "parse_task",
     "validate",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a re-exported name's module on first access, then keep the name here."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'nsplan' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later lookups are ordinary attribute reads
+    return value
+
+
+def __dir__() -> list[str]:
+    """List the lazily loaded names too, so ``dir(nsplan)`` shows the whole surface."""
+    return sorted(set(globals()) | set(__all__))

@@ -1,14 +1,21 @@
-"""Entry point: build the parser from the command registry, run, map errors to exit codes."""
+"""Entry point: build the parser from the command registry, run, map errors to exit codes.
+
+Start-up time is part of the interface (a user or a script runs ``nsplan validate`` in a loop),
+so a command's module is imported only when that command is asked for: ``nsplan validate``
+builds the parser of ``validate`` alone and loads nothing of ``solve``, ``generate`` or ``llm``.
+Only ``nsplan``, ``nsplan --help`` and an unknown command build every parser, because argparse
+needs them all to list the commands.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Iterable, Sequence
 from typing import TextIO
 
 from nsplan import __version__
-from nsplan.cli import generate_cmd, llm_cmd, solve_cmd, validate_cmd
 from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
 
 #: Exit codes shared by every command.
@@ -17,12 +24,14 @@ EXIT_NEGATIVE = 1  # invalid plan, unsolved problem: a definite "no"
 EXIT_BAD_INPUT = 2  # unreadable file, PDDL syntax error, bad option
 EXIT_FAILURE = 3  # nsplan or an external tool failed (planner crash, server down)
 
-# Explicit registry: command name -> module with register(subparsers).
-COMMANDS: dict[str, Callable[[argparse._SubParsersAction], None]] = {  # type: ignore[type-arg]
-    "validate": validate_cmd.register,
-    "solve": solve_cmd.register,
-    "generate": generate_cmd.register,
-    "llm": llm_cmd.register,
+#: Explicit registry: command name -> (module, name of its ``register(subparsers)`` function).
+#: The module is imported only when its command runs (see the module docstring); to add a
+#: command, add one line here.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "validate": ("nsplan.cli.validate_cmd", "register"),
+    "solve": ("nsplan.cli.solve_cmd", "register"),
+    "generate": ("nsplan.cli.generate_cmd", "register"),
+    "llm": ("nsplan.cli.llm_cmd", "register"),
 }
 
 EPILOG = """\
@@ -36,8 +45,8 @@ exit codes: 0 success, 1 a definite negative (invalid plan, unsolved), 2 unusabl
 """
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the top-level parser with one subparser per registered command."""
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """Build the top-level parser with a subparser for each of ``commands`` (default: all)."""
     parser = argparse.ArgumentParser(
         prog="nsplan",
         description="Neuro-symbolic task planning: PDDL, Fast Downward, language models, MCTS.",
@@ -46,9 +55,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"nsplan {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for register in COMMANDS.values():
-        register(sub)
+    for name in COMMANDS if commands is None else commands:
+        module, function = COMMANDS[name]
+        getattr(importlib.import_module(module), function)(sub)
     return parser
+
+
+def _commands_needed(argv: Sequence[str]) -> Iterable[str] | None:
+    """Return the commands whose parsers ``argv`` needs; None means all of them.
+
+    The top-level parser takes no option with a value, so the first word that is not an
+    option is the command. A help option before it lists every command; ``--version`` alone
+    needs no command parser.
+    """
+    for word in argv:
+        if word in ("--", "-h", "--help"):
+            break
+        if not word.startswith("-"):
+            return (word,) if word in COMMANDS else None
+    return () if list(argv) == ["--version"] else None
 
 
 def main(
@@ -57,7 +82,8 @@ def main(
     """Run the command line and return its exit code; never raises for bad input."""
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_commands_needed(argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits on --help, --version and usage errors

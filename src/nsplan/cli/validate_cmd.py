@@ -7,7 +7,6 @@ import json
 from typing import Any, TextIO
 
 from nsplan.model import read_plan, validate
-from nsplan.model.val import find_val, run_val
 from nsplan.pddl import load_task, read_text
 
 
@@ -53,6 +52,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     verdict: dict[str, Any] = {"nsplan": report.to_json()}
     valid = report.valid
     if args.val is not None:
+        from nsplan.model.val import find_val, run_val  # subprocess & co. only when asked
+
         binary = find_val(args.val or None)
         val = run_val(binary, read_text(args.domain), read_text(args.problem), read_text(args.plan))
         verdict["val"] = {
