@@ -37,3 +37,41 @@ def test_library_never_prints_or_exits() -> None:
                     if not stripped.startswith("#") and '"' + needle not in stripped:
                         offenders.append(f"{path.name}: {stripped}")
     assert not offenders, offenders
+
+
+#: Serialisers still named otherwise, in packages other helpers own (issue 9 item 4).
+PENDING_SERIALISERS = {
+    "model/validate.py:ValidationReport.to_json",
+    "llm/accounting.py:StageUsage.to_dict",
+    "llm/accounting.py:UsageLedger.to_dict",
+    "llm/cache.py:CacheStats.to_dict",
+    "llm/types.py:ModelIdentity.to_dict",
+    "llm/types.py:Usage.to_dict",
+    "llm/types.py:Completion.to_dict",
+    "llm/types.py:ModelInfo.to_dict",
+    "llm/types.py:Sample.to_dict",
+}
+
+
+def test_one_serialiser_name() -> None:
+    """A result type serialises with ``to_record()``; no new to_json/to_dict/as_dict appears."""
+    import ast
+    from pathlib import Path
+
+    root = Path(importlib.import_module("nsplan").__file__).parent  # type: ignore[arg-type]
+    found = set()
+    for path in sorted(root.rglob("*.py")):
+        for cls in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(cls, ast.ClassDef):
+                continue
+            for item in cls.body:
+                if isinstance(item, ast.FunctionDef) and item.name in (
+                    "to_json",
+                    "to_dict",
+                    "as_dict",
+                    "as_json",
+                    "record",
+                ):
+                    found.add(f"{path.relative_to(root).as_posix()}:{cls.name}.{item.name}")
+    found.discard("llm/accounting.py:UsageLedger.record")  # a verb: adds a call to the ledger
+    assert found <= PENDING_SERIALISERS, sorted(found - PENDING_SERIALISERS)

@@ -7,12 +7,10 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from nsplan.cli.exit_codes import ExitCode, exit_codes_help
 from nsplan.domains import DOMAINS, LengthFn, get_domain, paper_domains, write_set, write_sweep
 from nsplan.domains.sweep import PAPER_COUNT
 from nsplan.errors import ConfigError
-
-EXIT_OK = 0
-EXIT_BAD_INPUT = 2
 
 #: Fast Downward configuration used for ``--optimal``: A* with LM-cut, optimal and usable
 #: with short time limits (unlike the fdss portfolios, which need 12 s or more).
@@ -35,7 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
             "  nsplan generate --list\n"
             "  nsplan generate blocksworld-new --n 5 --count 30 --seed 0 --out problems/bw5\n"
             "  nsplan generate gripper-new --n 3 --count 5 --out problems/g3 --optimal\n"
-            "  nsplan generate --sweep --out sweep   # the paper's sweep, 30 per domain and n"
+            "  nsplan generate --sweep --out sweep   # the paper's sweep, 30 per domain and n\n"
+            "\n" + exit_codes_help()
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -80,7 +79,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         return _list(out)
     if args.out is None:
         print("nsplan generate: error: --out is required", file=err)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     lengths = _lengths(args) if args.optimal else None
     started = time.perf_counter()
     try:
@@ -89,7 +88,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         return _single(args, lengths, started, out, err)
     except OSError as exc:
         print(f"nsplan generate: error: cannot write to {args.out}: {exc}", file=err)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
 
 
 def _list(out: TextIO) -> int:
@@ -101,7 +100,7 @@ def _list(out: TextIO) -> int:
             f"{d.description}",
             file=out,
         )
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def _single(
@@ -109,10 +108,10 @@ def _single(
 ) -> int:
     if args.domain is None:
         print("nsplan generate: error: give DOMAIN_NAME (or --list, or --sweep)", file=err)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     if args.n is None:
         print("nsplan generate: error: --n is required", file=err)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     domain = get_domain(args.domain)
     count = 1 if args.count is None else args.count
     written = write_set(domain, args.n, count, args.out, args.seed, lengths)
@@ -122,7 +121,7 @@ def _single(
         f"to {args.out} in {took:.2f} s",
         file=out,
     )
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def _sweep(args: argparse.Namespace, lengths: LengthFn | None, started: float, out: TextIO) -> int:
@@ -142,7 +141,7 @@ def _sweep(args: argparse.Namespace, lengths: LengthFn | None, started: float, o
         f"(manifest: {args.out / 'manifest.json'})",
         file=out,
     )
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def _lengths(args: argparse.Namespace) -> LengthFn:

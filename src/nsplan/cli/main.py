@@ -16,13 +16,8 @@ from collections.abc import Iterable, Sequence
 from typing import TextIO
 
 from nsplan import __version__
+from nsplan.cli.exit_codes import ExitCode, exit_codes_help
 from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
-
-#: Exit codes shared by every command.
-EXIT_OK = 0
-EXIT_NEGATIVE = 1  # invalid plan, unsolved problem: a definite "no"
-EXIT_BAD_INPUT = 2  # unreadable file, PDDL syntax error, bad option
-EXIT_FAILURE = 3  # nsplan or an external tool failed (planner crash, server down)
 
 #: Explicit registry: command name -> (module, name of its ``register(subparsers)`` function).
 #: The module is imported only when its command runs (see the module docstring); to add a
@@ -34,15 +29,13 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "llm": ("nsplan.cli.llm_cmd", "register"),
 }
 
-EPILOG = """\
-examples:
-  nsplan validate domain.pddl problem.pddl plan.txt
-  nsplan validate domain.pddl problem.pddl plan.txt --json
-  nsplan validate domain.pddl problem.pddl plan.txt --val /usr/local/bin/Validate
-
-exit codes: 0 success, 1 a definite negative (invalid plan, unsolved), 2 unusable input,
-3 a tool nsplan depends on failed (planner crash, model server down).
-"""
+EPILOG = (
+    "examples:\n"
+    "  nsplan validate domain.pddl problem.pddl plan.txt\n"
+    "  nsplan validate domain.pddl problem.pddl plan.txt --json\n"
+    "  nsplan validate domain.pddl problem.pddl plan.txt --val /usr/local/bin/Validate\n"
+    "\n" + exit_codes_help()
+)
 
 
 def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
@@ -87,28 +80,28 @@ def main(
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits on --help, --version and usage errors
-        code = exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+        code = exc.code if isinstance(exc.code, int) else ExitCode.BAD_INPUT
         return code
     run = getattr(args, "run", None)
     if run is None:
         parser.print_help(out)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     try:
         return int(run(args, out, err))
     except (InputError, LLMConfigError, ContextOverflowError) as exc:
         print(f"nsplan: error: {exc}", file=err)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     except NsplanError as exc:
         print(f"nsplan: error: {exc}", file=err)
-        return EXIT_FAILURE
+        return ExitCode.FAILURE
     except KeyboardInterrupt:
         print("nsplan: interrupted", file=err)
-        return 130
+        return ExitCode.INTERRUPTED
     except BrokenPipeError:
         # The reader of our output went away (`nsplan solve ... | head -1`): not an error.
         # Point stdout at devnull so the interpreter's final flush does not fail again.
         _silence_stdout()
-        return EXIT_OK
+        return ExitCode.OK
 
 
 def _silence_stdout() -> None:

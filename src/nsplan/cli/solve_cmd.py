@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
@@ -14,8 +15,9 @@ from nsplan.planners.fast_downward import INPUT_ERROR_EXIT_CODES
 
 DEFAULT_TIME_LIMIT_S = 60.0
 
-# Exit codes (see nsplan.cli.main): solved, a definite "no", bad input, a planner failure.
-_EXIT_SOLVED, _EXIT_UNSOLVED, _EXIT_BAD_INPUT, _EXIT_FAILURE = 0, 1, 2, 3
+# Exit codes (nsplan.cli.exit_codes): solved, a definite "no", bad input, a planner failure.
+_EXIT_SOLVED, _EXIT_UNSOLVED = ExitCode.OK, ExitCode.NEGATIVE
+_EXIT_BAD_INPUT, _EXIT_FAILURE = ExitCode.BAD_INPUT, ExitCode.FAILURE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

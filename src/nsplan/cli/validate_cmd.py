@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode, exit_codes_help
 from nsplan.model import read_plan, validate
 from nsplan.pddl import load_task, read_text
 
@@ -24,7 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
             "examples:\n"
             "  nsplan validate domain.pddl p01.pddl p01.plan\n"
             "  nsplan validate domain.pddl p01.pddl p01.plan --json\n"
-            "  nsplan validate domain.pddl p01.pddl p01.plan --val   # also run VAL (Validate)"
+            "  nsplan validate domain.pddl p01.pddl p01.plan --val   # also run VAL (Validate)\n"
+            "\n" + exit_codes_help()
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -79,4 +81,4 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             if not verdict["agree"]:
                 print("warning: nsplan and VAL disagree", file=err)
                 print(v["output_tail"], file=err)
-    return 0 if valid else 1
+    return ExitCode.OK if valid else ExitCode.NEGATIVE

@@ -60,7 +60,7 @@ class GeneratedProblem:
         """Name the objects declared with exactly ``type_name``, in declaration order."""
         return tuple(name for name, typ in self.objects if typ == type_name)
 
-    def record(self, minimal_plan_length: int | None = None) -> dict[str, Any]:
+    def to_record(self, minimal_plan_length: int | None = None) -> dict[str, Any]:
         """Describe the problem as the JSON record written beside its PDDL file.
 
         ``minimal_plan_length`` is only known when an optimal planner solved the problem,

@@ -1,7 +1,7 @@
 """Write problem sets to disk: one size of one domain, or the paper's whole sweep.
 
 A problem set is a folder holding ``domain.pddl`` and, per problem, ``<name>.pddl`` and
-``<name>.json`` (the record of ``GeneratedProblem.record``), so every folder can be handed
+``<name>.json`` (the record of ``GeneratedProblem.to_record``), so every folder can be handed
 to a planner as it is. The sweep writes ``<out>/<domain>/n<NN>/`` per domain and size plus
 ``<out>/manifest.json`` listing them, which is what a benchmark run reads instead of
 scanning directories.
@@ -71,7 +71,7 @@ def write_set(
         length = lengths(domain, problem) if lengths is not None else None
         found.append(length)
         _write_text(out / f"{problem.name}.pddl", problem.problem_pddl)
-        _write_text(out / f"{problem.name}.json", _json(problem.record(length)))
+        _write_text(out / f"{problem.name}.json", _json(problem.to_record(length)))
     return ProblemSet(domain.name, n, out, tuple(p.name for p in problems), tuple(found))
 
 
