@@ -31,10 +31,25 @@ Where a builtin fits, an error also inherits it, so callers may catch either::
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 class NsplanError(Exception):
     """Base of every error nsplan raises on purpose."""
+
+    def to_record(self) -> dict[str, Any]:
+        """Describe the error as a JSON-able record (what ``--json`` prints for a failure).
+
+        Every key is always present (``None`` when unknown) so that a script can read
+        ``file``/``line``/``column`` without first checking the error type.
+        """
+        return {
+            "type": type(self).__name__,
+            "message": str(self),
+            "file": getattr(self, "source", None),
+            "line": getattr(self, "line", None),
+            "column": getattr(self, "column", None),
+        }
 
 
 class InputError(NsplanError):

@@ -13,10 +13,11 @@ import argparse
 import importlib
 import sys
 from collections.abc import Iterable, Sequence
-from typing import TextIO
+from typing import NoReturn, TextIO
 
 from nsplan import __version__
 from nsplan.cli.exit_codes import ExitCode, exit_codes_help
+from nsplan.cli.output import print_json_error, usage_error_record
 from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
 
 #: Explicit registry: command name -> (module, name of its ``register(subparsers)`` function).
@@ -38,9 +39,26 @@ EPILOG = (
 )
 
 
+class _UsageError(Exception):
+    """A usage error argparse found, raised instead of its print-and-exit."""
+
+    def __init__(self, parser: argparse.ArgumentParser, message: str) -> None:
+        super().__init__(message)
+        self.parser = parser
+        self.message = message
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors reach ``main``, which prints them to ``err`` (and
+    as a JSON error object under ``--json``) instead of argparse writing to sys.stderr."""
+
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(self, message)
+
+
 def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
     """Build the top-level parser with a subparser for each of ``commands`` (default: all)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="nsplan",
         description="Neuro-symbolic task planning: PDDL, Fast Downward, language models, MCTS.",
         epilog=EPILOG,
@@ -79,21 +97,25 @@ def main(
     parser = build_parser(_commands_needed(argv))
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse exits on --help, --version and usage errors
-        code = exc.code if isinstance(exc.code, int) else ExitCode.BAD_INPUT
-        return code
+    except SystemExit as exc:  # argparse exits after printing --help or --version
+        return exc.code if isinstance(exc.code, int) else ExitCode.BAD_INPUT
+    except _UsageError as exc:
+        exc.parser.print_usage(err)
+        print(f"{exc.parser.prog}: error: {exc.message}", file=err)
+        if "--json" in argv:
+            print_json_error(usage_error_record(exc.message), ExitCode.BAD_INPUT, out)
+        return ExitCode.BAD_INPUT
     run = getattr(args, "run", None)
     if run is None:
         parser.print_help(out)
         return ExitCode.BAD_INPUT
+    json_errors = bool(getattr(args, "json", False))
     try:
         return int(run(args, out, err))
     except (InputError, LLMConfigError, ContextOverflowError) as exc:
-        print(f"nsplan: error: {exc}", file=err)
-        return ExitCode.BAD_INPUT
+        return _fail(exc, ExitCode.BAD_INPUT, json_errors, out, err)
     except NsplanError as exc:
-        print(f"nsplan: error: {exc}", file=err)
-        return ExitCode.FAILURE
+        return _fail(exc, ExitCode.FAILURE, json_errors, out, err)
     except KeyboardInterrupt:
         print("nsplan: interrupted", file=err)
         return ExitCode.INTERRUPTED
@@ -102,6 +124,14 @@ def main(
         # Point stdout at devnull so the interpreter's final flush does not fail again.
         _silence_stdout()
         return ExitCode.OK
+
+
+def _fail(exc: NsplanError, code: ExitCode, json_errors: bool, out: TextIO, err: TextIO) -> int:
+    """Print the one-line error on ``err`` (and the JSON error object on ``out`` under --json)."""
+    print(f"nsplan: error: {exc}", file=err)
+    if json_errors:
+        print_json_error(exc.to_record(), code, out)
+    return code
 
 
 def _silence_stdout() -> None:

@@ -7,6 +7,7 @@ import json
 from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
+from nsplan.cli.output import print_warnings
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     options = _planner_options(args)
     budget = Budget(time_s=args.time_limit, memory_mb=args.memory_limit)
     task = load_task(args.domain, args.problem)
+    print_warnings(task, err)
     planner = make_planner(args.planner, **options)
     result = planner.solve(task, budget)
     if result.plan is not None and args.output:

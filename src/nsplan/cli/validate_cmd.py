@@ -7,6 +7,7 @@ import json
 from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode, exit_codes_help
+from nsplan.cli.output import print_warnings
 from nsplan.model import read_plan, validate
 from nsplan.pddl import load_task, read_text
 
@@ -49,9 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Validate and print; return 0 if valid, 1 if not."""
     task = load_task(args.domain, args.problem)
+    warnings = print_warnings(task, err)
     plan = read_plan(args.plan)
     report = validate(task, plan)
-    verdict: dict[str, Any] = {"nsplan": report.to_json()}
+    verdict: dict[str, Any] = {"nsplan": report.to_json(), "warnings": list(warnings)}
     valid = report.valid
     if args.val is not None:
         from nsplan.model.val import find_val, run_val  # subprocess & co. only when asked
