@@ -7,9 +7,11 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from nsplan.cli.argtypes import bounded_int, seconds
 from nsplan.cli.exit_codes import ExitCode, exit_codes_help
 from nsplan.domains import DOMAINS, LengthFn, get_domain, paper_domains, write_set, write_sweep
-from nsplan.domains.sweep import PAPER_COUNT
+from nsplan.domains.base import MAX_N, MAX_SEED
+from nsplan.domains.sweep import MAX_COUNT, PAPER_COUNT
 from nsplan.errors import ConfigError
 
 #: Fast Downward configuration used for ``--optimal``: A* with LM-cut, optimal and usable
@@ -39,11 +41,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("domain", nargs="?", metavar="DOMAIN_NAME", help="a name from --list")
-    p.add_argument("--n", type=int, help="problem size (blocks, balls or cocktails)")
     p.add_argument(
-        "--count", type=int, default=None, help="problems to write (default 1; sweep 30)"
+        "--n",
+        type=bounded_int(1, MAX_N),
+        help=f"problem size (blocks, balls or cocktails; at most {MAX_N})",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--count",
+        type=bounded_int(1, MAX_COUNT),
+        default=None,
+        help=f"problems to write (default 1; sweep 30; at most {MAX_COUNT})",
+    )
+    p.add_argument(
+        "--seed", type=bounded_int(0, MAX_SEED), default=0, help="random seed (default 0)"
+    )
     p.add_argument("--out", type=Path, help="output folder (created if missing)")
     p.add_argument("--list", action="store_true", help="list the benchmark domains and exit")
     p.add_argument(
@@ -58,14 +69,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     p.add_argument(
         "--optimal-time",
-        type=float,
+        type=seconds,
         default=10.0,
         metavar="SECONDS",
         help="time limit per problem for --optimal (default 10)",
     )
     p.add_argument(
         "--optimal-max-n",
-        type=int,
+        type=bounded_int(1, MAX_N),
         default=None,
         metavar="N",
         help="largest n tried by --optimal (default: per domain, see --list)",

@@ -13,12 +13,15 @@ import argparse
 import importlib
 import sys
 from collections.abc import Iterable, Sequence
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from nsplan import __version__
 from nsplan.cli.exit_codes import ExitCode, exit_codes_help
 from nsplan.cli.output import print_json_error, usage_error_record
 from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
+
+if TYPE_CHECKING:
+    from _typeshed import SupportsWrite
 
 #: Explicit registry: command name -> (module, name of its ``register(subparsers)`` function).
 #: The module is imported only when its command runs (see the module docstring); to add a
@@ -55,6 +58,11 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         raise _UsageError(self, message)
 
+    def _print_message(self, message: str, file: SupportsWrite[str] | None = None) -> None:
+        # argparse swallows OSError here, so `nsplan --help > /dev/full` would exit 0 silently.
+        if message:
+            (file or sys.stderr).write(message)
+
 
 def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
     """Build the top-level parser with a subparser for each of ``commands`` (default: all)."""
@@ -90,10 +98,34 @@ def _commands_needed(argv: Sequence[str]) -> Iterable[str] | None:
 def main(
     argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None
 ) -> int:
-    """Run the command line and return its exit code; never raises for bad input."""
+    """Run the command line and return its exit code; never raises for bad input.
+
+    Output that cannot be written (stdout on a full disk, ``> /dev/full``) is one line on
+    ``err`` and exit code 3; the output is flushed here, inside the handler, because a
+    buffered file would otherwise fail only at interpreter exit, with a traceback.
+    """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
     argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        code = _main(argv, out, err)
+        out.flush()
+        return code
+    except KeyboardInterrupt:
+        print("nsplan: interrupted", file=err)
+        return ExitCode.INTERRUPTED
+    except BrokenPipeError:
+        # The reader of our output went away (`nsplan solve ... | head -1`): not an error.
+        _silence(out)
+        return ExitCode.OK
+    except OSError as exc:
+        _silence(out)
+        print(f"nsplan: error: cannot write output: {exc.strerror or exc}", file=err)
+        return ExitCode.FAILURE
+
+
+def _main(argv: list[str], out: TextIO, err: TextIO) -> int:
+    """Parse ``argv`` and run its command, mapping nsplan's errors to exit codes."""
     parser = build_parser(_commands_needed(argv))
     try:
         args = parser.parse_args(argv)
@@ -113,25 +145,38 @@ def main(
     try:
         return int(run(args, out, err))
     except (InputError, LLMConfigError, ContextOverflowError) as exc:
-        return _fail(exc, ExitCode.BAD_INPUT, json_errors, out, err)
+        return _fail(exc.to_record(), str(exc), ExitCode.BAD_INPUT, json_errors, out, err)
     except NsplanError as exc:
-        return _fail(exc, ExitCode.FAILURE, json_errors, out, err)
-    except KeyboardInterrupt:
-        print("nsplan: interrupted", file=err)
-        return ExitCode.INTERRUPTED
-    except BrokenPipeError:
-        # The reader of our output went away (`nsplan solve ... | head -1`): not an error.
-        # Point stdout at devnull so the interpreter's final flush does not fail again.
-        _silence_stdout()
-        return ExitCode.OK
+        return _fail(exc.to_record(), str(exc), ExitCode.FAILURE, json_errors, out, err)
+    except OSError as exc:
+        if exc.filename is None:  # stdout itself failed: main() reports it
+            raise
+        # A file a command writes (a plan, a record) cannot be written: a failure, not input.
+        message = f"{exc.filename}: {exc.strerror or exc}"
+        record: dict[str, Any] = {"type": type(exc).__name__, "message": message}
+        record |= {"file": str(exc.filename), "line": None, "column": None}
+        return _fail(record, message, ExitCode.FAILURE, json_errors, out, err)
 
 
-def _fail(exc: NsplanError, code: ExitCode, json_errors: bool, out: TextIO, err: TextIO) -> int:
+def _fail(
+    record: dict[str, Any],
+    message: str,
+    code: ExitCode,
+    json_errors: bool,
+    out: TextIO,
+    err: TextIO,
+) -> int:
     """Print the one-line error on ``err`` (and the JSON error object on ``out`` under --json)."""
-    print(f"nsplan: error: {exc}", file=err)
+    print(f"nsplan: error: {message}", file=err)
     if json_errors:
-        print_json_error(exc.to_record(), code, out)
+        print_json_error(record, code, out)
     return code
+
+
+def _silence(out: TextIO) -> None:
+    """Point stdout at devnull so the interpreter's final flush does not fail again."""
+    if out is sys.stdout:
+        _silence_stdout()
 
 
 def _silence_stdout() -> None:

@@ -87,15 +87,25 @@ BuildFn: TypeAlias = Callable[[int, random.Random], ProblemSpec]
 WitnessFn: TypeAlias = Callable[[GeneratedProblem], tuple[str, ...]]
 
 
+#: The largest problem size any generator accepts. A size is a count of blocks, balls or
+#: cocktails, and generation is linear in it: 100,000 gives a 5-22 MB problem in a few
+#: seconds (large enough for the PDDL loading benchmarks); beyond it memory grows without use.
+MAX_N = 100_000
+
+#: The largest seed or index: it appears in file names, which must stay short.
+MAX_SEED = 2**63 - 1
+
+
 @dataclass(frozen=True, slots=True)
 class BenchmarkDomain:
     """A benchmark domain with a generator of reproducible, solvable problems.
 
     ``sweep_ns`` are the sizes of the paper's experiment (for the classic IPC domains: the
     sizes of their ``-new`` counterpart, for comparison); ``in_paper_sweep`` says whether
-    ``--sweep`` writes this domain. ``min_n`` is the smallest size the generator accepts; there
-    is no upper bound. ``optimal_max_n`` is the largest size for which an optimal planner is
-    worth trying by default, because optimal planning blows up quickly in all of these domains.
+    ``--sweep`` writes this domain. ``min_n`` is the smallest size the generator accepts, and
+    ``MAX_N`` the largest (for every domain). ``optimal_max_n`` is the largest size for which
+    an optimal planner is worth trying by default, because optimal planning blows up quickly
+    in all of these domains.
     """
 
     name: str
@@ -130,10 +140,7 @@ class BenchmarkDomain:
 
     def generate(self, n: int, seed: int = 0, index: int = 0) -> GeneratedProblem:
         """Generate problem ``index`` of size ``n`` for ``seed``; same inputs, same problem."""
-        if n < self.min_n:
-            raise ConfigError(f"{self.name}: n must be at least {self.min_n}, got {n}")
-        if seed < 0 or index < 0:
-            raise ConfigError(f"{self.name}: seed and index must be >= 0, got {seed}, {index}")
+        self.check_identity(n, seed, index)
         spec = self.build(n, self.rng(n, seed, index))
         name = self.problem_name(n, seed, index)
         return GeneratedProblem(
@@ -151,6 +158,19 @@ class BenchmarkDomain:
             scene_text=spec.scene_text,
             goal_text=spec.goal_text,
         )
+
+    def check_identity(self, n: int, seed: int = 0, index: int = 0) -> None:
+        """Raise ``ConfigError`` unless ``generate(n, seed, index)`` would accept its inputs.
+
+        Cheap, so callers can refuse a bad size before creating folders or files.
+        """
+        if n < self.min_n:
+            raise ConfigError(f"{self.name}: n must be at least {self.min_n}, got {n}")
+        if n > MAX_N:
+            raise ConfigError(f"{self.name}: n must be at most {MAX_N}, got {n}")
+        for what, value in (("seed", seed), ("index", index)):
+            if not 0 <= value <= MAX_SEED:
+                raise ConfigError(f"{self.name}: {what} must be in 0..{MAX_SEED}, got {value}")
 
     def witness_plan(self, problem: GeneratedProblem) -> tuple[str, ...]:
         """Return a valid plan for ``problem`` built by construction, one ``(action ...)`` a step.

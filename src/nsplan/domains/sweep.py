@@ -25,6 +25,9 @@ from nsplan.errors import ConfigError
 #: Problems per domain and size in the paper's experiments.
 PAPER_COUNT = 30
 
+#: The most problems one set may hold (each is two files).
+MAX_COUNT = 10_000
+
 #: Computes the minimal plan length of a problem, or ``None`` when it is not known.
 LengthFn = Callable[[BenchmarkDomain, GeneratedProblem], int | None]
 
@@ -44,9 +47,13 @@ def generate_set(
     domain: BenchmarkDomain, n: int, count: int, seed: int = 0, start: int = 0
 ) -> tuple[GeneratedProblem, ...]:
     """Generate problems ``start .. start + count - 1`` of size ``n`` for ``seed``."""
-    if count < 1:
-        raise ConfigError(f"count must be at least 1, got {count}")
+    _check_count(count)
     return tuple(domain.generate(n, seed, i) for i in range(start, start + count))
+
+
+def _check_count(count: int) -> None:
+    if not 1 <= count <= MAX_COUNT:
+        raise ConfigError(f"count must be between 1 and {MAX_COUNT}, got {count}")
 
 
 def write_set(
@@ -63,16 +70,20 @@ def write_set(
     optimal planner, so it is injected rather than imported here); otherwise the records
     say ``null``.
     """
-    problems = generate_set(domain, n, count, seed)
+    _check_count(count)
+    domain.check_identity(n, seed, count - 1)  # refuse bad input before creating a folder
     out.mkdir(parents=True, exist_ok=True)
     _write_text(out / "domain.pddl", domain.domain_pddl)
+    names: list[str] = []
     found: list[int | None] = []
-    for problem in problems:
+    for index in range(count):  # one problem in memory at a time
+        problem = domain.generate(n, seed, index)
         length = lengths(domain, problem) if lengths is not None else None
+        names.append(problem.name)
         found.append(length)
         _write_text(out / f"{problem.name}.pddl", problem.problem_pddl)
         _write_text(out / f"{problem.name}.json", _json(problem.to_record(length)))
-    return ProblemSet(domain.name, n, out, tuple(p.name for p in problems), tuple(found))
+    return ProblemSet(domain.name, n, out, tuple(names), tuple(found))
 
 
 def write_sweep(
