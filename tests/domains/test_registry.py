@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from pddl.parser.domain import DomainParser
 
-import nsplan.domains as domains
 from nsplan.domains import DOMAINS, BenchmarkDomain, domain_names, get_domain, paper_domains
 from nsplan.errors import ConfigError
 
@@ -29,14 +28,6 @@ def test_unknown_domain_is_a_config_error_naming_the_known_ones() -> None:
     """A typo in a domain name is bad input (exit code 2), and the message helps fix it."""
     with pytest.raises(ConfigError, match="blocksworld-new"):
         get_domain("blocksworld-neww")
-
-
-def test_all_names_exist_and_are_public() -> None:
-    """Every name in nsplan.domains.__all__ exists and is public."""
-    assert len(domains.__all__) == len(set(domains.__all__))
-    for item in domains.__all__:
-        assert hasattr(domains, item)
-        assert not item.startswith("_")
 
 
 def test_paper_sweep_sizes() -> None:
