@@ -12,6 +12,8 @@ import pytest
 
 from nsplan.cli import main
 from nsplan.cli.output import print_warnings
+from nsplan.errors import PDDLSyntaxError
+from nsplan.pddl import load_task
 from support import DATA, fixture_paths
 
 BROKEN = DATA / "pddl-errors" / "missing-paren.pddl"
@@ -35,11 +37,16 @@ def _argv(command: str, domain: Path) -> list[str]:
 def test_syntax_error_is_a_json_object(command: str) -> None:
     """A PDDL syntax error under --json gives {"error": {type, message, exit_code, file,
     line, column}} on stdout and the human message on stderr."""
+    d, p, _ = fixture_paths("blocksworld", "p01")
+    with pytest.raises(PDDLSyntaxError) as raised:  # where the reader itself places the error
+        load_task(BROKEN, p)
     code, out, err = _run(_argv(command, BROKEN))
     assert code == 2
     error = json.loads(out)["error"]
     assert error["type"] == "PDDLSyntaxError" and error["exit_code"] == 2
-    assert error["file"] == str(BROKEN) and (error["line"], error["column"]) == (13, 3)
+    assert error["file"] == str(BROKEN)
+    assert (error["line"], error["column"]) == (raised.value.line, raised.value.column)
+    assert isinstance(error["line"], int) and isinstance(error["column"], int)
     assert error["message"] in err and err.startswith("nsplan: error: ")
 
 

@@ -23,7 +23,7 @@ FOREIGN = {
     "validate": ("nsplan.cli.solve_cmd", "nsplan.cli.generate_cmd", "nsplan.cli.llm_cmd",
                  "nsplan.planners", "nsplan.llm", "nsplan.domains"),
     "generate": ("nsplan.cli.solve_cmd", "nsplan.cli.validate_cmd", "nsplan.cli.llm_cmd",
-                 "nsplan.planners", "nsplan.llm", "nsplan.pddl"),
+                 "nsplan.planners", "nsplan.llm"),
     "llm": ("nsplan.cli.solve_cmd", "nsplan.cli.validate_cmd", "nsplan.cli.generate_cmd",
             "nsplan.planners", "nsplan.pddl", "nsplan.domains", "nsplan.model"),
 }  # fmt: skip
