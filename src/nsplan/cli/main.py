@@ -174,16 +174,16 @@ def _fail(
 
 
 def _silence(out: TextIO) -> None:
-    """Point stdout at devnull so the interpreter's final flush does not fail again."""
+    """Silence stdout if ``out`` is it (an in-memory ``out`` in tests needs nothing)."""
     if out is sys.stdout:
         _silence_stdout()
 
 
 def _silence_stdout() -> None:
+    """Point stdout at devnull so the interpreter's final flush does not fail again."""
     import os
 
     try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     except (OSError, ValueError):
         pass
