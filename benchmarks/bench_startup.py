@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -27,14 +28,21 @@ SMALL = [str(DATA / "domain.pddl"), str(DATA / "p01.pddl"), str(DATA / "p01.plan
 VALIDATE_TARGET_S = 0.15
 
 
-def _time(argv: list[str], runs: int, env: dict[str, str]) -> float:
-    """Return the median wall-clock seconds of ``runs`` fresh processes running ``argv``."""
-    times = []
+def _time(argv: list[str], runs: int, env: dict[str, str]) -> tuple[float, float]:
+    """Return the median wall-clock and CPU (user + system) seconds of ``runs`` processes.
+
+    CPU time is shown beside wall time because this machine is shared: when other jobs load
+    both cores a process waits for a core, which inflates its wall time but not its CPU time.
+    """
+    walls, cpus = [], []
     for _ in range(runs):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         started = time.perf_counter()
         subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - started)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def _packaged_val() -> str | None:
@@ -94,15 +102,17 @@ def main(argv: list[str] | None = None) -> int:
     val = os.environ.get("VAL") or shutil.which("Validate") or _packaged_val()
     if val:
         commands.append(("VAL Validate (blocksworld p01)", [val, *SMALL]))
-    print(f"median of {args.runs} runs, {py}")
+    print(f"median of {args.runs} runs, {py}; load average {os.getloadavg()[0]:.1f}")
+    print(f"{'':36} {'wall':>9} {'cpu':>9}")
     figures = {}
     for label, command in commands:
-        figures[label] = _time(command, args.runs, env)
-        print(f"{label:36} {figures[label] * 1000:7.1f} ms")
+        wall, cpu = _time(command, args.runs, env)
+        figures[label] = wall
+        print(f"{label:36} {wall * 1000:6.1f} ms {cpu * 1000:6.1f} ms")
     labels = ("import nsplan.cli.main", "import validate's modules", "load_task", "validate")
     for label, seconds in zip(labels, _breakdown(args.runs, env)):
-        print(f"  in validate: {label:25} {seconds * 1000:7.1f} ms")
-    took = figures["nsplan validate (blocksworld p01)"]
+        print(f"  in validate: {label:25} {seconds * 1000:6.1f} ms (wall)")
+    took = figures["nsplan validate (blocksworld p01)"]  # the target is on wall time
     verdict = "meets" if took < VALIDATE_TARGET_S else "MISSES"
     print(f"validate {verdict} the {VALIDATE_TARGET_S * 1000:.0f} ms target")
     return 0 if took < VALIDATE_TARGET_S else 1
