@@ -11,6 +11,7 @@ from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
 from nsplan.cli.signals import Interrupted, interruptible
+from nsplan.cli.output import print_warnings
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
@@ -88,6 +89,7 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.output:
         check_output_path(args.output)  # before planning: never lose a plan to a bad path
     task = load_task(args.domain, args.problem)
+    print_warnings(task, err)
     planner = make_planner(args.planner, **options)
     result = planner.solve(task, budget)
     write_error: OSError | None = None

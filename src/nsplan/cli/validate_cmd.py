@@ -6,6 +6,8 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode, exit_codes_help
+from nsplan.cli.output import print_warnings
 from nsplan.model import read_plan, validate
 from nsplan.pddl import load_task, read_text
 
@@ -24,7 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
             "examples:\n"
             "  nsplan validate domain.pddl p01.pddl p01.plan\n"
             "  nsplan validate domain.pddl p01.pddl p01.plan --json\n"
-            "  nsplan validate domain.pddl p01.pddl p01.plan --val   # also run VAL (Validate)"
+            "  nsplan validate domain.pddl p01.pddl p01.plan --val   # also run VAL (Validate)\n"
+            "\n" + exit_codes_help()
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -50,9 +53,10 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     VAL output that is not a verdict raises ``ValidatorError`` (exit 3 in ``main``).
     """
     task = load_task(args.domain, args.problem)
+    warnings = print_warnings(task, err)
     plan = read_plan(args.plan)
     report = validate(task, plan)
-    verdict: dict[str, Any] = {"nsplan": report.to_json()}
+    verdict: dict[str, Any] = {"nsplan": report.to_json(), "warnings": list(warnings)}
     valid = report.valid
     if args.val is not None:
         from nsplan.external.val import find_val, run_val  # the runner only when asked
@@ -77,4 +81,4 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             if not verdict["agree"]:
                 print("warning: nsplan and VAL disagree", file=err)
                 print(v["output_tail"], file=err)
-    return 0 if valid else 1
+    return ExitCode.OK if valid else ExitCode.NEGATIVE
