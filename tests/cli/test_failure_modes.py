@@ -18,11 +18,6 @@ from support import fixture_paths
 SRC = Path(__file__).resolve().parents[2] / "src"
 D, P, PLAN = (str(x) for x in fixture_paths("blocksworld", "p01"))
 
-#: Why the solve cases with out-of-range numbers fail today (helper "proc" owns solve).
-_SOLVE_LIMITS = pytest.mark.xfail(
-    strict=True,
-    reason="solve --time-limit/--memory-limit range checks are helper proc's (issue 8 item 4)",
-)
 
 
 def _inputs(tmp: Path) -> dict[str, str]:
@@ -44,9 +39,9 @@ CASES = [
       for slot in ("domain", "problem", "plan")],
     *[("solve", f"{kind}-{slot}") for kind in ("missing", "folder", "binary", "text")
       for slot in ("domain", "problem")],
-    pytest.param("solve", "time-inf", marks=_SOLVE_LIMITS),
-    pytest.param("solve", "time-1e10", marks=_SOLVE_LIMITS),
-    pytest.param("solve", "memory-huge", marks=_SOLVE_LIMITS),
+    # `--time-limit inf` means no limit (tests/planners/test_limits.py), so it is not here.
+    ("solve", "time-1e10"),
+    ("solve", "memory-huge"),
     ("solve", "time-text"),
     ("generate", "out-under-a-file"),
     ("generate", "out-is-a-file"),
@@ -74,7 +69,6 @@ def _argv(command: str, case: str, tmp: Path) -> list[str]:
     a_file.write_text("x")
     gen = ["generate", "blocksworld-new", "--out", str(tmp / "out")]
     return {
-        "time-inf": ["solve", D, P, "--planner", "bfs", "--time-limit", "inf"],
         "time-1e10": ["solve", D, P, "--time-limit", "1e10"],
         "memory-huge": ["solve", D, P, "--memory-limit", "99999999999999"],
         "time-text": ["solve", D, P, "--time-limit", "soon"],
