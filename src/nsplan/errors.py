@@ -10,6 +10,8 @@ Where a builtin fits, an error also inherits it, so callers may catch either::
     │   │   ├── PDDLSemanticError       undeclared name, wrong arity, missing requirement
     │   │   └── UnsupportedPDDLError    valid PDDL that nsplan does not handle
     │   ├── PlanFormatError (ValueError) a plan file that is not IPC plan syntax
+    │   ├── RobotProgramError (ValueError) a robot program outside the safe subset; carries line
+    │   ├── InvalidPlanError (ValueError) a plan refused for execution: the validator's verdict
     │   └── ConfigError (ValueError)    a bad option value, an unknown planner/domain/backend name
     ├── GroundingError (ValueError)     an action name, arity or object that the task does not have
     ├── InapplicableActionError (ValueError)  apply() on a state where a precondition is false
@@ -86,6 +88,23 @@ class PlanFormatError(InputError, ValueError):
         where = f"{self.source}: " if self.source else ""
         at = f"line {line}: " if line is not None else ""
         super().__init__(f"{where}{at}{message}")
+
+
+class RobotProgramError(InputError, ValueError):
+    """A robot program that is not a checked straight-line sequence of whitelisted primitives.
+
+    ``line`` is the 1-based line of the offending statement (None when the fault is not on one
+    line, e.g. a program with too few calls); ``message`` says what is wrong there.
+    """
+
+    def __init__(self, line: int | None, message: str) -> None:
+        self.line = line
+        self.message = message
+        super().__init__(f"line {line}: {message}" if line is not None else message)
+
+
+class InvalidPlanError(InputError, ValueError):
+    """A plan that does not validate, refused before it is translated or executed."""
 
 
 class ConfigError(InputError, ValueError):
