@@ -53,8 +53,9 @@ def render_source(calls: tuple[Call, ...], plan: Plan, prims: PrimitiveSet, titl
     """
     sigs = ", ".join(p.signature() for p in prims.primitives)
     lines = [
-        f'"""Robot program for {title}: {len(calls)} primitive call(s) replaying the plan.',
+        '"""Robot program: one primitive call per plan step, in the plan\'s order.',
         "",
+        f"Plan: {title}, {len(calls)} step(s).",
         f"Primitives ({prims.name}): {sigs}.",
         "Checked by nsplan.robot.check_program; the simulator interprets the calls, never exec.",
         '"""',

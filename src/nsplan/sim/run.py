@@ -1,0 +1,191 @@
+"""Run a validated plan on simulated robots and judge it by the physical outcome.
+
+The plan is validated first (a plan the validator rejects is refused with its message), then
+translated into a checked robot program, and the program's call list is interpreted by the
+scene's primitives; no program text is executed. Success is decided by reading facts back
+from the simulated world, not by trusting that the primitives did what they were told.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+from nsplan.errors import ConfigError, InvalidPlanError
+from nsplan.model import Atom, Plan, Task, validate
+from nsplan.robot import Call, recognise_domain, translate
+from nsplan.sim.camera import Camera, bounding_boxes
+from nsplan.sim.media import key_frame_indices, write_png, write_video
+from nsplan.sim.outcome import SimFailure, SimOutcome
+from nsplan.sim.world import ExecutionFailure, RenderSettings, World
+
+DEFAULT_STEP_TIME_LIMIT_S = 60.0
+SCENE_SIZE = (640, 480)
+
+
+class Scene(Protocol):
+    """What every simulated scene offers to ``simulate``."""
+
+    def execute(self, call: Call) -> None:
+        """Carry out one primitive call, or raise ``ExecutionFailure``."""
+        ...
+
+    def read_back(self) -> frozenset[Atom]:
+        """Read the PDDL facts from the simulated world."""
+        ...
+
+    def describe(self, facts: frozenset[Atom]) -> str:
+        """Describe the scene in words (the simulator's ground truth)."""
+        ...
+
+    def top_camera(self, size: tuple[int, int]) -> Camera:
+        """Return the top-down perception camera."""
+        ...
+
+    def bodies(self) -> dict[int, str]:
+        """Map body ids to object names, for bounding boxes."""
+        ...
+
+    def park(self) -> None:
+        """Move robots out of the way after the last primitive."""
+        ...
+
+
+def _make_scene(
+    world: World, task: Task, arms: int, positions: Mapping[str, tuple[float, float]] | None
+) -> Scene:
+    domain = recognise_domain(task)
+    if domain in ("blocksworld-new", "blocksworld"):
+        from nsplan.sim.blocks import BlocksScene
+
+        return BlocksScene(world, task, arms=arms, positions=positions)
+    if domain in ("gripper-new", "gripper", "barman-new", "barman"):
+        from nsplan.sim.kinematic import make_kinematic_scene
+
+        return make_kinematic_scene(world, task, domain)
+    raise ConfigError(
+        f"no simulated scene for domain {task.domain_name!r}: the simulator has Blocksworld(-new), "
+        "Gripper(-new) and Barman(-new)"
+    )
+
+
+def simulate(
+    task: Task,
+    plan: Plan,
+    out_dir: Path,
+    *,
+    video: bool = True,
+    arms: int = 1,
+    step_time_limit_s: float = DEFAULT_STEP_TIME_LIMIT_S,
+    seed: int = 0,
+    fps: float = 6.0,
+    size: tuple[int, int] = (400, 300),
+    positions: Mapping[str, tuple[float, float]] | None = None,
+) -> SimOutcome:
+    """Execute ``plan`` in PyBullet and write the run's images, video and ``outcome.json``.
+
+    ``positions`` overrides table positions of the blocks scene (x, y in metres), e.g. to
+    put one out of reach. ``seed`` is recorded only: the simulation is deterministic (no
+    randomness is drawn), which the reading of the brief's signature keeps for later scenes.
+    """
+    if arms not in (1, 2):
+        raise ConfigError(f"arms must be 1 or 2, not {arms}")
+    if step_time_limit_s <= 0:
+        raise ConfigError(f"the step time limit must be positive, not {step_time_limit_s}")
+    report = validate(task, plan)
+    if not report.valid:
+        raise InvalidPlanError(f"refusing to simulate: {report.describe()}")
+    program = translate(task, plan)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    world = World(RenderSettings(video=video, fps=fps, size=size))
+    try:
+        return _run(
+            task, program.calls, out_dir, world, arms, step_time_limit_s, seed, started, positions
+        )
+    finally:
+        world.close()
+
+
+def _run(
+    task: Task,
+    calls: tuple[Call, ...],
+    out_dir: Path,
+    world: World,
+    arms: int,
+    limit_s: float,
+    seed: int,
+    started: float,
+    positions: Mapping[str, tuple[float, float]] | None,
+) -> SimOutcome:
+    scene = _make_scene(world, task, arms, positions)
+    files = _perceive(scene, world, out_dir)
+    initial = scene.describe(scene.read_back())
+    if world.render.video:
+        world.frames.append(world.snapshot())
+    failure: SimFailure | None = None
+    executed = 0
+    for index, call in enumerate(calls):
+        world.start_primitive(limit_s)
+        try:
+            scene.execute(call)
+        except ExecutionFailure as exc:
+            failure = SimFailure(index, f"{call[0]}({', '.join(call[1])})", str(exc))
+            break
+        executed += 1
+    world.stop_primitive()
+    if failure is None:
+        world.start_primitive(limit_s)
+        try:
+            scene.park()
+        except ExecutionFailure:
+            pass  # parking is cosmetic; the verdict comes from the read-back below
+        world.stop_primitive()
+    facts = scene.read_back()
+    unmet = task.unmet_goals(facts)
+    if world.render.video:
+        world.frames.append(world.snapshot())
+        files.append(write_video(out_dir, world.frames, world.render.fps))
+        for rank, i in enumerate(key_frame_indices(len(world.frames))):
+            name = f"keyframe_{rank + 1}.png"
+            write_png(out_dir / name, world.frames[i])
+            files.append(name)
+    files.append("outcome.json")
+    outcome = SimOutcome(
+        domain=recognise_domain(task) or task.domain_name,
+        goal_holds=failure is None and not unmet,
+        facts=facts,
+        unmet_goals=unmet,
+        failure=failure,
+        steps_executed=executed,
+        steps_total=len(calls),
+        sim_time_s=world.sim_time,
+        wall_time_s=time.monotonic() - started,
+        frames=len(world.frames),
+        files=tuple(files),
+        scene_description=initial,
+    )
+    record: dict[str, Any] = outcome.to_record() | {"seed": seed, "arms": arms}
+    (out_dir / "outcome.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    return outcome
+
+
+def _perceive(scene: Scene, world: World, out_dir: Path) -> list[str]:
+    """Write the top-down image, its object boxes and the ground-truth scene description."""
+    camera = scene.top_camera(SCENE_SIZE)
+    rgb, mask = camera.render(world.pb, world.client)
+    write_png(out_dir / "scene.png", world.with_labels(rgb, camera))
+    boxes = {
+        "image": "scene.png",
+        "width": camera.width,
+        "height": camera.height,
+        "source": "simulator segmentation mask (as an open-vocabulary detector would report)",
+        "objects": bounding_boxes(mask, scene.bodies()),
+    }
+    (out_dir / "boxes.json").write_text(json.dumps(boxes, indent=2) + "\n", encoding="utf-8")
+    text = scene.describe(scene.read_back())
+    (out_dir / "scene.txt").write_text(text + "\n", encoding="utf-8")
+    return ["scene.png", "boxes.json", "scene.txt"]
