@@ -41,6 +41,7 @@ bench: setup
 	$(PY) benchmarks/bench_generate.py
 	$(PY) benchmarks/bench_sweep_solve.py
 	$(PY) benchmarks/bench_llm.py
+	$(PY) benchmarks/bench_sim.py
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks

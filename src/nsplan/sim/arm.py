@@ -27,7 +27,21 @@ FINGER_JOINTS = (9, 10)
 HAND_LINK = 11  # panda_grasptarget: the point between the fingertips
 REACH_TOLERANCE = 0.01
 HOME = (0.0, -1.2, 0.0, -2.8, 0.0, 1.6, math.pi / 4)  # hand tucked in, off the table
-SPEED = 0.6  # metres per simulated second along a path
+SPEED = 0.6
+# Joint limits of the Panda's nine movable joints (seven arm joints, two fingers), for the
+# null-space IK that keeps solutions near HOME instead of drifting into folded postures.
+LOWER = (-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671, 0.0, 0.0)
+UPPER = (
+    2.9671,
+    1.8326,
+    2.9671,
+    0.0,
+    2.9671,
+    3.8223,
+    2.9671,
+    0.04,
+    0.04,
+)  # metres per simulated second along a path
 MAX_FINGER = 0.04
 
 Point: TypeAlias = Sequence[float] | NDArray[np.float64]
@@ -75,6 +89,10 @@ class Arm:
             HAND_LINK,
             target.tolist(),
             self.down,
+            lowerLimits=list(LOWER),
+            upperLimits=list(UPPER),
+            jointRanges=[u - lo for u, lo in zip(UPPER, LOWER, strict=True)],
+            restPoses=[*HOME, self._fingers, self._fingers],
             maxNumIterations=iterations,
             residualThreshold=1e-5,
             physicsClientId=cid,
@@ -82,22 +100,52 @@ class Arm:
         for joint, value in zip(ARM_JOINTS, joints[: len(ARM_JOINTS)], strict=True):
             pb.resetJointState(self.body, joint, value, physicsClientId=cid)
 
-    def reaches(self, target: Point) -> bool:
-        """Tell whether the hand can be put at ``target`` pointing down (restores the pose)."""
+    def _joints(self) -> list[float]:
         pb, cid = self.world.pb, self.world.client
-        saved = [pb.getJointState(self.body, j, physicsClientId=cid)[0] for j in ARM_JOINTS]
-        goal = np.asarray(target, dtype=float)
+        return [pb.getJointState(self.body, j, physicsClientId=cid)[0] for j in ARM_JOINTS]
+
+    def _set_joints(self, values: Sequence[float]) -> None:
+        for joint, value in zip(ARM_JOINTS, values, strict=True):
+            self.world.pb.resetJointState(
+                self.body, joint, value, physicsClientId=self.world.client
+            )
+
+    def _converge(self, goal: np.ndarray) -> bool:
         for _ in range(3):  # IK from the current pose converges in a few rounds
             self._solve(goal, iterations=100)
-        ok = float(np.linalg.norm(self.hand_position() - goal)) <= REACH_TOLERANCE
-        for joint, value in zip(ARM_JOINTS, saved, strict=True):
-            pb.resetJointState(self.body, joint, value, physicsClientId=cid)
-        return ok
+        return float(np.linalg.norm(self.hand_position() - goal)) <= REACH_TOLERANCE
+
+    def solve_pose(self, target: Point) -> list[float] | None:
+        """Return joint values that put the hand at ``target`` pointing down, or None.
+
+        Tries a warm start from the current posture, then the home posture; the arm is left
+        where it was.
+        """
+        saved = self._joints()
+        goal = np.asarray(target, dtype=float)
+        solution = None
+        for seed in (saved, list(HOME)):
+            self._set_joints(seed)
+            if self._converge(goal):
+                solution = self._joints()
+                break
+        self._set_joints(saved)
+        return solution
+
+    def reaches(self, target: Point) -> bool:
+        """Tell whether the hand can be put at ``target`` pointing down."""
+        return self.solve_pose(target) is not None
 
     def move_to(self, target: Point, what: str) -> None:
-        """Move the hand along a straight line to ``target``, stepping physics on the way."""
+        """Move the hand along a straight line to ``target``, stepping physics on the way.
+
+        If warm-started IK drifts off the line (a local minimum near a joint limit), the
+        rest of the way is a smooth joint-space move to a solution found from the home
+        posture, never a jump.
+        """
         goal = np.asarray(target, dtype=float)
-        if not self.reaches(goal):
+        solution = self.solve_pose(goal)
+        if solution is None:
             raise ExecutionFailure(
                 f"unreachable pose for {self.name}: {what} at "
                 f"({goal[0]:.2f}, {goal[1]:.2f}, {goal[2]:.2f})"
@@ -110,6 +158,13 @@ class Arm:
             s = s * s * (3 - 2 * s)  # ease in and out
             self._solve(start + (goal - start) * s)
             self.world.step()
+        if not self._converge(goal):
+            begin = np.asarray(self._joints())
+            end = np.asarray(solution)
+            for i in range(1, 121):
+                s = i / 120
+                self._set_joints((begin + (end - begin) * (s * s * (3 - 2 * s))).tolist())
+                self.world.step()
         error = float(np.linalg.norm(self.hand_position() - goal))
         if error > REACH_TOLERANCE:
             raise ExecutionFailure(f"{self.name} stopped {error * 100:.1f} cm short of {what}")

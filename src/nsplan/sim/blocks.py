@@ -1,7 +1,7 @@
 """The Blocksworld scene: cubes on a table with named positions, restacked by Panda arms.
 
 Layout: the stack positions (``t1..tk``) form a row 0.42 m in front of the arm, the interim
-positions (``p1..p6``) a second row at 0.62 m, 0.15 m apart, each marked on the table. The
+positions (``p1..p6``) a second row at 0.60 m, 0.12 m apart, each marked on the table. The
 IPC form has no named positions, so it gets unnamed slots (``slot1``...) and ``place(x,
 "table")`` uses the first free one. ``pick(block)`` and ``place(block, target)`` run the
 phases approach, descend, grasp, lift, move, lower, release, retreat; after each place the
@@ -24,9 +24,9 @@ from nsplan.sim.camera import Camera
 from nsplan.sim.world import ExecutionFailure, World
 
 SIZE = 0.05  # cube edge, metres
-ROW_STACK_X = 0.45
-ROW_INTERIM_X = 0.64
-SPACING = 0.15
+ROW_STACK_X = 0.42
+ROW_INTERIM_X = 0.60
+SPACING = 0.12
 TILT_LIMIT_DEG = 15.0
 MOVED_LIMIT = 0.015
 
@@ -91,11 +91,11 @@ class BlocksScene:
         self.colour = {b: COLOURS[i % len(COLOURS)] for i, b in enumerate(self.blocks)}
         table = pb.createVisualShape(
             pb.GEOM_BOX,
-            halfExtents=[0.26, 0.56, 0.001],
+            halfExtents=[0.2, 0.46, 0.001],
             rgbaColor=[0.82, 0.7, 0.52, 1],
             physicsClientId=cid,
         )
-        pb.createMultiBody(0, -1, table, [0.55, 0.0, -0.0009], physicsClientId=cid)
+        pb.createMultiBody(0, -1, table, [0.51, 0.0, -0.0009], physicsClientId=cid)
         for _, (x, y) in sorted(self.positions.items()):
             vis = pb.createVisualShape(
                 pb.GEOM_BOX,
@@ -131,7 +131,7 @@ class BlocksScene:
             pb.changeDynamics(body, -1, lateralFriction=0.9, physicsClientId=cid)
             self.body[block] = body
         self.held: tuple[str, Arm] | None = None
-        world.camera = Camera.orbit(pb, (0.45, 0.0, 0.1), 0.95, 100.0, -32.0, world.render.size)
+        world.camera = Camera.orbit(pb, (0.42, 0.0, 0.16), 0.9, 115.0, -35.0, world.render.size)
         world.labels = self.labels
         world.step(60)  # let the cubes settle onto the table
 
@@ -154,7 +154,7 @@ class BlocksScene:
     # -- what the cameras see ----------------------------------------------------------
     def top_camera(self, size: tuple[int, int]) -> Camera:
         """Return the top-down camera over the table (image up = away from the arm)."""
-        return Camera.top_down(self.world.pb, (0.55, 0.0), 1.05, size)
+        return Camera.top_down(self.world.pb, (0.51, 0.0), 0.9, size)
 
     def bodies(self) -> dict[int, str]:
         """Map every cube's body id to its block name (for segmentation boxes)."""
