@@ -41,6 +41,7 @@ def three_blocks(tmp_path_factory: pytest.TempPathFactory) -> tuple[Task, Plan, 
     return task, result.plan, outcome, out
 
 
+@pytest.mark.slow
 def test_three_block_plan_reaches_the_goal_in_the_physical_world(three_blocks: tuple) -> None:
     """Every primitive executes and the read-back facts contain every goal fact."""
     task, plan, outcome, _ = three_blocks
@@ -54,6 +55,7 @@ def test_three_block_plan_reaches_the_goal_in_the_physical_world(three_blocks: t
     assert stacked == goal  # the goal fixes every block's place, so read-back equals it
 
 
+@pytest.mark.slow
 def test_outputs_are_written(three_blocks: tuple) -> None:
     """scene.png, boxes.json (one box per cube), scene.txt, a video with frames, outcome.json."""
     _, _, outcome, out = three_blocks
@@ -74,6 +76,7 @@ def test_outputs_are_written(three_blocks: tuple) -> None:
     assert outcome.frames >= 10
 
 
+@pytest.mark.slow
 def test_video_frames_decode(three_blocks: tuple) -> None:
     """The recorded video has as many readable frames as were recorded."""
     imageio = pytest.importorskip("imageio.v2", reason="imageio is part of the sim extra")
@@ -86,6 +89,7 @@ def test_video_frames_decode(three_blocks: tuple) -> None:
     assert frames == outcome.frames
 
 
+@pytest.mark.slow
 def test_an_unreachable_position_fails_at_its_step(tmp_path: Path) -> None:
     """A valid plan whose put-down target is out of the arm's reach fails at that step."""
     task, plan = problem("blocksworld-new", 3)
@@ -98,6 +102,7 @@ def test_an_unreachable_position_fails_at_its_step(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "outcome.json").read_text())["failure"]["step"] == first_p1 + 1
 
 
+@pytest.mark.slow
 def test_a_step_over_its_time_limit_fails_and_never_reports_success(tmp_path: Path) -> None:
     """A per-step wall-clock limit stops a primitive that takes too long."""
     task, plan = problem("blocksworld-new", 3)
@@ -115,11 +120,32 @@ def test_an_invalid_plan_is_refused_before_simulating(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("name", ["gripper-new", "barman-new", "gripper", "blocksworld"])
+@pytest.mark.parametrize("name", ["gripper-new", "barman-new", "gripper", "barman", "blocksworld"])
 def test_other_domains_reach_their_goal(name: str, tmp_path: Path) -> None:
-    """Gripper(-new), Barman-new (kinematic) and IPC Blocksworld run to a read-back goal."""
+    """Gripper(-new), Barman(-new) (kinematic) and IPC Blocksworld run to a read-back goal."""
     task, plan = problem(name, 2)
     outcome = simulate(task, plan, tmp_path, video=False)
     assert outcome.failure is None, outcome.failure
     assert outcome.goal_holds, outcome.unmet_goals
     assert (tmp_path / "scene.png").is_file()
+
+
+@pytest.mark.slow
+def test_two_arms_share_the_work(three_blocks: tuple, tmp_path: Path) -> None:
+    """With two arms the 3-block plan still reaches the goal, the outcome records both arms."""
+    task, plan, _, _ = three_blocks
+    outcome = simulate(task, plan, tmp_path, video=False, arms=2)
+    assert outcome.goal_holds, (outcome.failure, outcome.unmet_goals)
+    assert json.loads((tmp_path / "outcome.json").read_text())["arms"] == 2
+
+
+def test_a_domain_without_a_scene_is_a_config_error(tmp_path: Path) -> None:
+    """Only the benchmark domains have scenes; anything else is refused by name."""
+    from nsplan.errors import ConfigError
+    from nsplan.model import read_plan
+    from support import DATA, fixture_task
+
+    task = fixture_task("logistics", "p01")
+    plan = read_plan(DATA / "logistics" / "p01.plan")
+    with pytest.raises(ConfigError, match="no simulated scene for domain"):
+        simulate(task, plan, tmp_path, video=False)
