@@ -149,3 +149,32 @@ def test_a_domain_without_a_scene_is_a_config_error(tmp_path: Path) -> None:
     plan = read_plan(DATA / "logistics" / "p01.plan")
     with pytest.raises(ConfigError, match="no simulated scene for domain"):
         simulate(task, plan, tmp_path, video=False)
+
+
+@pytest.mark.parametrize(
+    "name", ["blocksworld-new", "blocksworld", "gripper-new", "gripper", "barman-new", "barman"]
+)
+def test_the_initial_scene_reads_back_as_the_initial_state(name: str, tmp_path: Path) -> None:
+    """Perception of the built scene gives exactly the problem's initial facts."""
+    from nsplan.sim import perceive
+
+    task, _ = problem(name, 3)
+    seen = perceive(task, tmp_path)
+    assert seen.facts == task.init, (
+        sorted(seen.facts - task.init),
+        sorted(task.init - seen.facts),
+    )
+    assert seen.image.is_file() and seen.boxes and seen.description
+
+
+@pytest.mark.slow
+def test_a_collision_on_an_overlapping_position_is_caught_at_its_step(tmp_path: Path) -> None:
+    """Moving p2 into p1's cube makes the put-down on p2 a physical failure, at that step."""
+    task, plan = problem("blocksworld-new", 3)
+    first_p2 = next(i for i, s in enumerate(plan.steps) if s.args[-1:] == ("p2",))
+    assert all(s.args[-1:] != ("p2",) for s in plan.steps[:first_p2])
+    outcome = simulate(task, plan, tmp_path, video=False, positions={"p2": (0.62, 0.30)})
+    assert not outcome.goal_holds
+    assert outcome.failure is not None, outcome
+    assert outcome.failure.index == first_p2
+    assert "land" in outcome.failure.reason or "knocked" in outcome.failure.reason

@@ -11,11 +11,12 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 from nsplan.errors import ConfigError, InvalidPlanError
-from nsplan.model import Atom, Plan, Task, validate
+from nsplan.model import Atom, Plan, Task, atom_str, validate
 from nsplan.robot import Call, recognise_domain, translate
 from nsplan.sim.camera import Camera, bounding_boxes
 from nsplan.sim.media import key_frame_indices, write_png, write_video
@@ -24,6 +25,25 @@ from nsplan.sim.world import ExecutionFailure, RenderSettings, World
 
 DEFAULT_STEP_TIME_LIMIT_S = 60.0
 SCENE_SIZE = (640, 480)
+
+
+@dataclass(frozen=True, slots=True)
+class Perception:
+    """What the simulator's camera and ground truth say about the initial scene."""
+
+    image: Path
+    boxes: tuple[dict[str, Any], ...]
+    description: str
+    facts: frozenset[Atom]
+
+    def to_record(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {
+            "image": str(self.image),
+            "boxes": list(self.boxes),
+            "description": self.description,
+            "facts": sorted(atom_str(a) for a in self.facts),
+        }
 
 
 class Scene(Protocol):
@@ -173,9 +193,38 @@ def _run(
     return outcome
 
 
-def _perceive(scene: Scene, world: World, out_dir: Path) -> list[str]:
+def perceive(
+    task: Task, out_dir: Path, *, arms: int = 1, size: tuple[int, int] = SCENE_SIZE
+) -> Perception:
+    """Build the task's initial scene and write what the formulation stage can start from.
+
+    ``scene.png`` is the top-down camera image (for a multimodal model), ``boxes.json`` the
+    objects' boxes in it, ``scene.txt`` the ground-truth description; the returned facts
+    are read back from the simulated world, so they can be compared with the problem's
+    initial state.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    world = World(RenderSettings(video=False))
+    try:
+        scene = _make_scene(world, task, arms, None)
+        _perceive(scene, world, out_dir, size)
+        facts = scene.read_back()
+    finally:
+        world.close()
+    boxes = json.loads((out_dir / "boxes.json").read_text(encoding="utf-8"))["objects"]
+    return Perception(
+        image=out_dir / "scene.png",
+        boxes=tuple(boxes),
+        description=(out_dir / "scene.txt").read_text(encoding="utf-8").strip(),
+        facts=facts,
+    )
+
+
+def _perceive(
+    scene: Scene, world: World, out_dir: Path, size: tuple[int, int] = SCENE_SIZE
+) -> list[str]:
     """Write the top-down image, its object boxes and the ground-truth scene description."""
-    camera = scene.top_camera(SCENE_SIZE)
+    camera = scene.top_camera(size)
     rgb, mask = camera.render(world.pb, world.client)
     write_png(out_dir / "scene.png", world.with_labels(rgb, camera))
     boxes = {
