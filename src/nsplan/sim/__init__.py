@@ -11,7 +11,8 @@
 Writes scene.png (top-down camera), boxes.json (object boxes from the segmentation mask),
 scene.txt (ground-truth scene description), run.mp4 (or run.gif), keyframe_*.png and
 outcome.json. ``perceive(task, out_dir)`` writes only the first three, for the formulation
-stage, and returns the facts read back from the initial scene. Importing this package does not import pybullet; running a simulation does.
+stage, and returns the facts read back from the initial scene. Importing this package does
+not import pybullet; running a simulation does.
 """
 
 from nsplan.sim.outcome import SimFailure, SimOutcome
