@@ -76,3 +76,22 @@ def test_domain_translator_for_an_unknown_domain_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="no domain translator"):
         primitives_for(task, "domain")
     assert primitives_for(task).name == "generic"
+
+
+def test_generic_names_stay_distinct_and_valid_python() -> None:
+    """Schemas whose Python names clash, or are keywords, still get distinct identifiers."""
+    from nsplan.pddl import parse_task
+
+    domain = """(define (domain clash) (:requirements :strips)
+      (:predicates (p) (q))
+      (:action pick-up :parameters () :precondition (p) :effect (and (q) (not (p))))
+      (:action pick_up :parameters () :precondition (q) :effect (p))
+      (:action if :parameters () :precondition (p) :effect (p)))"""
+    problem = "(define (problem c1) (:domain clash) (:init (p)) (:goal (q)))"
+    task = parse_task(domain, problem)
+    prims = primitives_for(task, "generic")
+    names = [p.name for p in prims.primitives]
+    assert len(set(names)) == 3
+    assert all(n.isidentifier() for n in names) and "if_" in names
+    program = translate(task, Plan.of(["(pick-up)"]), translator="generic")
+    assert check_program(program.source, task, Plan.of(["(pick-up)"]), primitives=prims).calls

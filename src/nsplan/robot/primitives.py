@@ -103,6 +103,8 @@ def generic_primitives(task: Task) -> PrimitiveSet:
         schema = task.schemas[name]
         params = tuple(python_name(p.name.lstrip("?")) for p in schema.params)
         prim = python_name(name)
+        while any(p.name == prim for p in prims):  # pick-up and pick_up in one domain
+            prim = f"{prim}_"
         prims.append(Primitive(prim, params, f"the action ({name} ...)"))
         rules[name] = ActionRule(prim, tuple(range(schema.arity)))
     return PrimitiveSet("generic", tuple(prims), rules)
