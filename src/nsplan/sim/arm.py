@@ -59,8 +59,17 @@ class Arm:
         self.body: int = pb.loadURDF(
             PANDA, list(self.base), orn, useFixedBase=True, physicsClientId=cid
         )
-        # Fingers opening along the arm's radial axis keep the wide hand clear of neighbours.
-        self.down = pb.getQuaternionFromEuler([math.pi, 0.0, yaw + math.pi / 2])
+        stand = pb.createVisualShape(
+            pb.GEOM_CYLINDER,
+            radius=0.11,
+            length=0.01,
+            rgbaColor=[0.3, 0.3, 0.33, 1],
+            physicsClientId=cid,
+        )
+        pb.createMultiBody(0, -1, stand, [self.base[0], self.base[1], 0.005], physicsClientId=cid)
+        # Fingers open along world x (the rows' radial axis) for every arm: the wide hand then
+        # stays clear of the neighbouring positions in y.
+        self.down = pb.getQuaternionFromEuler([math.pi, 0.0, math.pi / 2])
         for joint, value in zip(ARM_JOINTS, HOME, strict=True):
             pb.resetJointState(self.body, joint, value, physicsClientId=cid)
         self._fingers = MAX_FINGER

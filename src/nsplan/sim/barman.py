@@ -126,7 +126,7 @@ class BarmanScene:
         self.b.move(moves, seconds, tilts)
 
     # -- primitives ----------------------------------------------------------------------
-    def execute(self, call: Call) -> None:
+    def execute(self, call: Call, following: Call | None = None) -> None:
         """Carry out one Barman primitive."""
         name, args = call
         if name == "pick":

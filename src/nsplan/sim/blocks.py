@@ -29,6 +29,8 @@ ROW_INTERIM_X = 0.60
 SPACING = 0.12
 TILT_LIMIT_DEG = 15.0
 MOVED_LIMIT = 0.015
+CLEARANCE = 0.04  # free space kept between a moving hand or held cube and the cubes below
+CORRIDOR = 0.09  # half-width of the strip a moving hand sweeps (hand plus a cube)
 
 COLOURS: tuple[tuple[str, tuple[float, float, float]], ...] = (
     ("red", (0.85, 0.15, 0.15)),
@@ -47,6 +49,14 @@ COLOURS: tuple[tuple[str, tuple[float, float, float]], ...] = (
 def _number(name: str) -> tuple[str, int, str]:
     digits = "".join(c for c in name if c.isdigit())
     return (name.rstrip("0123456789"), int(digits) if digits else 0, name)
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Return the distance from point ``p`` to the segment ``a``-``b`` (in the plane)."""
+    d = b - a
+    length = float(d @ d)
+    t = 0.0 if length < 1e-12 else min(1.0, max(0.0, float((p - a) @ d) / length))
+    return float(np.linalg.norm(p - (a + t * d)))
 
 
 def layout(names: Sequence[str]) -> dict[str, tuple[float, float]]:
@@ -149,7 +159,15 @@ class BlocksScene:
     def park(self) -> None:
         """Move every arm back to its starting pose, clear of the table."""
         for arm in self.arms:
-            arm.park()
+            self._park(arm)
+
+    def _park(self, arm: Arm) -> None:
+        """Rise to the home height where the hand is, then go home."""
+        here = arm.hand_position()
+        top = max(float(here[2]), float(arm.home[2]))
+        if top > here[2] + 0.002:
+            arm.move_to((here[0], here[1], top), "the rise before parking")
+        arm.park()
 
     # -- what the cameras see ----------------------------------------------------------
     def top_camera(self, size: tuple[int, int]) -> Camera:
@@ -184,38 +202,71 @@ class BlocksScene:
         m = self.world.pb.getMatrixFromQuaternion(orn)
         return math.degrees(math.acos(max(-1.0, min(1.0, abs(m[8])))))
 
-    def _safe_height(self) -> float:
-        tops = [self._pos(b)[2] + SIZE / 2 for b in self.blocks]
-        return max(tops, default=0.0) + SIZE + 0.06
+    def _travel_height(
+        self, start: Sequence[float] | np.ndarray, end: Sequence[float], held: str | None
+    ) -> float:
+        """Return the lowest hand height that clears every cube near the straight xy path.
 
-    def _arm_for(self, point: Sequence[float]) -> Arm:
-        arms = sorted(
-            self.arms, key=lambda a: (a.base[0] - point[0]) ** 2 + (a.base[1] - point[1]) ** 2
-        )
-        return arms[0]
+        Only cubes within ``CORRIDOR`` of the segment count, so a tall stack on one side of
+        the table does not force every move up to heights the arm cannot reach.
+        """
+        a, b = np.asarray(start[:2], dtype=float), np.asarray(end[:2], dtype=float)
+        top = 0.0
+        for block in self.blocks:
+            if block == held:
+                continue
+            p = self._pos(block)
+            if _segment_distance(p[:2], a, b) < CORRIDOR:
+                top = max(top, float(p[2]) + SIZE / 2)
+        return top + SIZE / 2 + CLEARANCE + (SIZE / 2 if held else 0.0)
+
+    def _travel(self, arm: Arm, x: float, y: float, held: str | None, what: str) -> None:
+        """Rise as far as needed, then move level to above ``(x, y)``."""
+        here = arm.hand_position()
+        height = max(float(here[2]), self._travel_height(here, (x, y), held))
+        if height > here[2] + 0.002:
+            arm.move_to((here[0], here[1], height), f"the rise before {what}")
+        arm.move_to((x, y, height), what)
+
+    def _arm_for(self, points: Sequence[Sequence[float]]) -> Arm:
+        """Choose the arm whose farthest reach to ``points`` (pick, then place) is shortest."""
+
+        def worst(arm: Arm) -> float:
+            return max(math.hypot(arm.base[0] - p[0], arm.base[1] - p[1]) for p in points)
+
+        return min(self.arms, key=worst)
 
     # -- primitives ----------------------------------------------------------------------
-    def execute(self, call: Call) -> None:
-        """Carry out ``pick(block)`` or ``place(block, target)``."""
+    def execute(self, call: Call, following: Call | None = None) -> None:
+        """Carry out ``pick(block)`` or ``place(block, target)``.
+
+        ``following`` is the next call: with two arms, a pick goes to the arm that also
+        reaches the place that follows it.
+        """
         name, args = call
         if name == "pick":
-            self._pick(args[0])
+            place = None
+            if following is not None and following[0] == "place" and following[1][0] == args[0]:
+                place = following[1][1]
+            self._pick(args[0], place)
         elif name == "place":
             self._place(args[0], args[1])
         else:
             raise ExecutionFailure(f"the blocks scene has no primitive {name!r}")
 
-    def _pick(self, block: str) -> None:
+    def _pick(self, block: str, place: str | None) -> None:
         if self.held is not None:
             raise ExecutionFailure(f"cannot pick {block}: already holding {self.held[0]}")
         x, y, z = self._pos(block)
-        arm = self._arm_for((x, y))
-        safe = self._safe_height()
-        arm.move_to((x, y, safe), f"the approach above {block}")
+        points = [(x, y)]
+        if place is not None and len(self.arms) > 1:
+            points.append(self._target(place)[:2])
+        arm = self._arm_for(points)
+        self._travel(arm, x, y, None, f"the approach above {block}")
         arm.move_to((x, y, z + 0.05), f"the pre-grasp above {block}")
         arm.move_to((x, y, z), f"the grasp of {block}")
         arm.grasp(self.body[block], SIZE / 2, tolerance=0.012)
-        arm.move_to((x, y, safe), f"the lift of {block}")
+        arm.move_to((x, y, z + SIZE + CLEARANCE), f"the lift of {block}")
         if float(np.linalg.norm(self._pos(block) - arm.hand_position())) > 0.015:
             raise ExecutionFailure(f"dropped {block} while lifting it")
         self.held = (block, arm)
@@ -242,14 +293,15 @@ class BlocksScene:
         arm = self.held[1]
         others = {b: self._pos(b) for b in self.blocks if b != block}
         x, y, surface = self._target(target)
-        safe = max(self._safe_height(), surface + SIZE + 0.06)
-        arm.move_to((x, y, safe), f"the carry to {target}")
+        self._travel(arm, x, y, block, f"the carry to {target}")
         arm.move_to((x, y, surface + SIZE / 2 + 0.03), f"the approach to {target}")
         arm.move_to((x, y, surface + SIZE / 2 + 0.003), f"the lowering onto {target}")
         arm.release()
         self.held = None
         self.world.step(72)  # let it settle
-        arm.move_to((x, y, safe), f"the retreat from {target}")
+        arm.move_to((x, y, surface + SIZE + CLEARANCE), f"the retreat from {target}")
+        if len(self.arms) > 1:  # an idle arm must not hover where the other one works
+            self._park(arm)
         here = self._pos(block)
         miss = float(np.hypot(here[0] - x, here[1] - y))
         if miss > SIZE / 3 or abs(here[2] - (surface + SIZE / 2)) > SIZE / 4:

@@ -207,7 +207,7 @@ class GripperScene:
     def _owner(self, gripper: str) -> str:
         return next(r for r, gs in self.grippers.items() if gripper in gs)
 
-    def execute(self, call: Call) -> None:
+    def execute(self, call: Call, following: Call | None = None) -> None:
         """Carry out ``move``, ``pick`` or ``place``."""
         name, args = call
         if name == "move":

@@ -49,8 +49,8 @@ class Perception:
 class Scene(Protocol):
     """What every simulated scene offers to ``simulate``."""
 
-    def execute(self, call: Call) -> None:
-        """Carry out one primitive call, or raise ``ExecutionFailure``."""
+    def execute(self, call: Call, following: Call | None = None) -> None:
+        """Carry out one primitive call (``following`` is the next one), or raise."""
         ...
 
     def read_back(self) -> frozenset[Atom]:
@@ -151,7 +151,7 @@ def _run(
     for index, call in enumerate(calls):
         world.start_primitive(limit_s)
         try:
-            scene.execute(call)
+            scene.execute(call, calls[index + 1] if index + 1 < len(calls) else None)
         except ExecutionFailure as exc:
             failure = SimFailure(index, f"{call[0]}({', '.join(call[1])})", str(exc))
             break

@@ -39,7 +39,10 @@ class RenderSettings:
 
 
 class World:
-    """A PyBullet client with gravity, a floor, a camera and a frame recorder."""
+    """A PyBullet client with gravity, a floor, a camera and a frame recorder.
+
+    Mutable on purpose, unlike nsplan's values: it owns a physics client and its clock.
+    """
 
     def __init__(
         self,
@@ -51,7 +54,10 @@ class World:
         self.pb.setAdditionalSearchPath(pybullet_data_path(), physicsClientId=self.client)
         self.pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
         self.pb.setTimeStep(1.0 / PHYSICS_HZ, physicsClientId=self.client)
-        self.pb.loadURDF("plane.urdf", physicsClientId=self.client)
+        # The floor collides but is not drawn: TinyRenderer's time grows with the pixels each
+        # shape covers, and an endless textured plane doubled the cost of every frame.
+        floor = self.pb.createCollisionShape(self.pb.GEOM_PLANE, physicsClientId=self.client)
+        self.pb.createMultiBody(0, floor, -1, [0, 0, 0], physicsClientId=self.client)
         self.render = render
         self.camera: Camera | None = None
         self.labels: Callable[[], Sequence[tuple[Sequence[float], str]]] = lambda: ()
