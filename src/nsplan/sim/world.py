@@ -57,7 +57,9 @@ class World:
         # The floor collides but is not drawn: TinyRenderer's time grows with the pixels each
         # shape covers, and an endless textured plane doubled the cost of every frame.
         floor = self.pb.createCollisionShape(self.pb.GEOM_PLANE, physicsClientId=self.client)
-        self.pb.createMultiBody(0, floor, -1, [0, 0, 0], physicsClientId=self.client)
+        body = self.pb.createMultiBody(0, floor, -1, [0, 0, 0], physicsClientId=self.client)
+        # A body without a visual shape is drawn from its collision shape: hide it.
+        self.pb.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 0], physicsClientId=self.client)
         self.render = render
         self.camera: Camera | None = None
         self.labels: Callable[[], Sequence[tuple[Sequence[float], str]]] = lambda: ()
