@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "solve": ("nsplan.cli.solve_cmd", "register"),
     "generate": ("nsplan.cli.generate_cmd", "register"),
     "llm": ("nsplan.cli.llm_cmd", "register"),
+    "robot-program": ("nsplan.cli.robot_cmd", "register"),
+    "simulate": ("nsplan.cli.robot_cmd", "register_simulate"),
 }
 
 EPILOG = (
