@@ -17,7 +17,9 @@ Backends load lazily: nothing is loaded or contacted until the first ``complete`
 
 from nsplan.llm.accounting import MeteredModel, StageUsage, UsageLedger
 from nsplan.llm.backend import LanguageModel
-from nsplan.llm.cache import CachedModel, CacheMode, CacheStats, LLMCache, request_key, sample_key
+from nsplan.llm.cache import CachedModel, CacheMode
+from nsplan.llm.cache_keys import request_key, sample_key
+from nsplan.llm.cache_store import CacheStats, LLMCache
 from nsplan.llm.logprobs import (
     LineLogprob,
     frequency_logweights,

@@ -5,16 +5,13 @@ but not all of it: some refuse or ignore ``n > 1``, some never return log-probab
 backend detects both (from the server's error or from what the reply lacks), falls back to one
 request per sample and to samples without tokens, remembers that for later calls, and records
 it in ``Completion.fallbacks`` so that results say how their weights were obtained.
-
-Retries are ours, not the SDK's (its ``max_retries`` is set to 0), so that the clock, the sleep
-and the jitter are injected and tests run without waiting.
+Retries and the mapping of HTTP errors live in ``openai_errors``.
 """
 
 from __future__ import annotations
 
 import json
 import random
-import re
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -23,12 +20,11 @@ from typing import Any, TypeVar
 
 from nsplan.errors import (
     ConfigError,
-    ContextOverflowError,
     LLMConfigError,
-    LLMConnectionError,
     LLMResponseError,
 )
 from nsplan.llm._reply import build_sample, reply_choices, reply_usage
+from nsplan.llm.openai_errors import Refused, RetryPolicy, with_retries
 from nsplan.llm.types import (
     ChatMessage,
     Completion,
@@ -45,15 +41,6 @@ from nsplan.llm.types import (
 __all__ = ["DEFAULT_OPENAI_BASE_URL", "OpenAICompatModel", "OpenAIConfig"]
 
 DEFAULT_OPENAI_BASE_URL = "https://api.openai.com/v1"
-# Servers word these refusals differently; these patterns cover OpenAI, vLLM, llama.cpp,
-# SGLang and LiteLLM messages seen in practice.
-_OVERFLOW = re.compile(
-    r"context[ _](length|window|size)|maximum context|exceeds? the (available )?context|"
-    r"too many tokens|prompt is too long|exceed_context",
-    re.IGNORECASE,
-)
-_MENTIONS_N = re.compile(r"(?<![\w.-])['\"`]?n['\"`]?(?![\w-])")
-_MENTIONS_LOGPROBS = re.compile(r"logprob", re.IGNORECASE)
 _CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
 
 T = TypeVar("T")
@@ -84,15 +71,6 @@ class OpenAIConfig:
     def url(self) -> str:
         """Return the base URL in use (OpenAI's when none is given)."""
         return (self.base_url or DEFAULT_OPENAI_BASE_URL).rstrip("/")
-
-
-class _Refused(Exception):
-    """The server refused a request because of a parameter we can do without."""
-
-    def __init__(self, param: str, error: Exception) -> None:
-        super().__init__(param)
-        self.param = param
-        self.error = error  # the typed error to raise if there is nothing to fall back from
 
 
 class OpenAICompatModel:
@@ -168,7 +146,7 @@ class OpenAICompatModel:
             batch = len(pending) if self._native_n is not False else 1
             try:
                 reply, elapsed = self._generate(request, batch, pending[0], want_logprobs)
-            except _Refused as refused:
+            except Refused as refused:
                 if refused.param == "n" and batch > 1:
                     self._native_n = False
                     continue
@@ -246,93 +224,20 @@ class OpenAICompatModel:
             )
         return data
 
-    def _with_retries(self, call: Callable[[], T], *, refusable: bool = False) -> T:
-        """Run ``call``, retrying timeouts, connection errors, 408/409/429 and 5xx with backoff."""
-        import openai
-
-        attempts = self._config.max_retries + 1
-        for attempt in range(attempts):
-            try:
-                return call()
-            except (openai.APIConnectionError, openai.RateLimitError) as exc:
-                failure: Exception = exc
-            except openai.APIStatusError as exc:
-                if exc.status_code in (408, 409) or exc.status_code >= 500:
-                    failure = exc
-                else:
-                    raise self._status_error(exc, refusable) from exc
-            if attempt + 1 < attempts:
-                self._sleep(self._delay(attempt, failure))
-        raise self._exhausted(failure, attempts) from failure
-        # (the loop always returns or raises)
-
-    def _delay(self, attempt: int, failure: Exception) -> float:
-        """Wait as the server asks (Retry-After), else exponentially with jitter."""
-        response = getattr(failure, "response", None)
-        headers = getattr(response, "headers", None) or {}
-        for name, scale in (("retry-after-ms", 0.001), ("retry-after", 1.0)):
-            value = headers.get(name) if hasattr(headers, "get") else None
-            if value is not None:
-                try:
-                    return min(max(float(value) * scale, 0.0), self._config.max_backoff_s)
-                except ValueError:
-                    pass
-        base = self._config.backoff_s * float(1 << attempt)
-        return min(base * (0.5 + self._rng.random()), self._config.max_backoff_s)
-
-    def _exhausted(self, failure: Exception, attempts: int) -> Exception:
-        import openai
-
-        url = self._config.url
-        if isinstance(failure, openai.APITimeoutError):
-            return LLMConnectionError(
-                f"the model server at {url} did not answer within {self._config.timeout_s:g} s "
-                f"({attempts} attempts): raise the timeout (--llm 'openai:MODEL?timeout=120') "
-                "or check the server"
-            )
-        if isinstance(failure, openai.APIConnectionError):
-            return LLMConnectionError(
-                f"cannot reach the model server at {url} ({attempts} attempts: {failure}): start "
-                "it, or fix --llm-base-url / OPENAI_BASE_URL"
-            )
-        status = getattr(failure, "status_code", "?")
-        return LLMConnectionError(
-            f"the model server at {url} kept answering HTTP {status} ({attempts} attempts): "
-            f"{_server_message(failure)}"
+    def _policy(self) -> RetryPolicy:
+        cfg = self._config
+        return RetryPolicy(
+            url=cfg.url,
+            model=cfg.model,
+            attempts=cfg.max_retries + 1,
+            backoff_s=cfg.backoff_s,
+            max_backoff_s=cfg.max_backoff_s,
+            timeout_s=cfg.timeout_s,
         )
 
-    def _status_error(self, exc: Any, refusable: bool) -> Exception:
-        """Map a non-retryable HTTP error onto a typed error (or a refusal to fall back from)."""
-        import openai
-
-        url, model, message = self._config.url, self._config.model, _server_message(exc)
-        if isinstance(exc, openai.AuthenticationError | openai.PermissionDeniedError):
-            return LLMConfigError(
-                f"the model server at {url} refused the API key (HTTP {exc.status_code}: "
-                f"{message}): set OPENAI_API_KEY to a valid key"
-            )
-        if isinstance(exc, openai.NotFoundError):
-            return LLMConfigError(
-                f"the server at {url} does not know model {model!r} or has no such endpoint "
-                f"(HTTP 404: {message}): fix --llm openai:MODEL, or the base URL "
-                "(it often ends in /v1)"
-            )
-        if exc.status_code in (400, 413, 422):
-            if _OVERFLOW.search(message):
-                return ContextOverflowError(
-                    f"{model} at {url}: the prompt plus max_tokens exceed the model's context "
-                    f"({message}): shorten the prompt or lower --max-tokens"
-                )
-            rejected = LLMConfigError(
-                f"the server at {url} rejected the request for {model}: {message}"
-            )
-            rejected.__cause__ = exc
-            refused = _refused_param(_error_param(exc), message) if refusable else None
-            if refused is not None:
-                return _Refused(refused, rejected)
-            return rejected
-        return LLMResponseError(
-            f"the server at {url} answered HTTP {exc.status_code} for {model}: {message}"
+    def _with_retries(self, call: Callable[[], T], *, refusable: bool = False) -> T:
+        return with_retries(
+            call, self._policy(), sleep=self._sleep, rng=self._rng, refusable=refusable
         )
 
     # -- description ----------------------------------------------------------------------
@@ -396,17 +301,6 @@ def _with_fallback(sample: Sample, fallback: Fallback) -> Sample:
     return replace(sample, fallbacks=tuple(f for f in Fallback if f in found))
 
 
-def _refused_param(param: str | None, message: str) -> str | None:
-    """Name the parameter a 400 blames, if it is one we can do without ("n" or "logprobs")."""
-    if param == "n":
-        return "n"
-    if (param or "").endswith("logprobs") or _MENTIONS_LOGPROBS.search(message):
-        return "logprobs"
-    if param is None and _MENTIONS_N.search(message):
-        return "n"
-    return None
-
-
 def _context_from_entry(entry: Mapping[str, Any]) -> int | None:
     for key in _CONTEXT_KEYS:
         value = entry.get(key)
@@ -416,22 +310,3 @@ def _context_from_entry(entry: Mapping[str, Any]) -> int | None:
     if isinstance(meta, Mapping) and isinstance(meta.get("n_ctx"), int):
         return int(meta["n_ctx"])
     return None
-
-
-def _error_body(exc: Any) -> Mapping[str, Any]:
-    body = getattr(exc, "body", None)
-    if isinstance(body, Mapping) and isinstance(body.get("error"), Mapping):
-        return body["error"]  # type: ignore[no-any-return]
-    return body if isinstance(body, Mapping) else {}
-
-
-def _error_param(exc: Any) -> str | None:
-    param = _error_body(exc).get("param")
-    return param if isinstance(param, str) else None
-
-
-def _server_message(exc: Any) -> str:
-    message = _error_body(exc).get("message")
-    if isinstance(message, str) and message:
-        return message
-    return str(getattr(exc, "message", exc))

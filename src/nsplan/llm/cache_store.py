@@ -1,0 +1,341 @@
+"""The cache file: an SQLite database of model samples, its schema, and its integrity checks.
+
+The file is a real SQLite database in WAL mode with a busy timeout, so several processes (a
+benchmark sweep) can read and write it at once. Each stored sample carries a sha256 of its
+JSON, checked on every read: SQLite itself does not notice a flipped bit inside a value, and
+a damaged entry must be reported, never replayed. Every write goes through ``_transaction``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sqlite3
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from nsplan.errors import CacheCorruptError, CacheError, ConfigError, LLMResponseError
+from nsplan.llm.cache_keys import canonical_json, sample_key
+from nsplan.llm.types import LLMRequest, ModelIdentity, Sample
+
+__all__ = ["CACHE_SCHEMA", "CACHE_VERSION", "CacheStats", "LLMCache"]
+
+CACHE_SCHEMA = "nsplan-llm-cache"
+CACHE_VERSION = 1
+
+_DDL = (
+    "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
+    "CREATE TABLE IF NOT EXISTS requests ("
+    " request_key TEXT PRIMARY KEY, backend TEXT NOT NULL, model TEXT NOT NULL,"
+    " identity TEXT NOT NULL, request TEXT NOT NULL, created REAL NOT NULL)",
+    "CREATE TABLE IF NOT EXISTS samples ("
+    " key TEXT PRIMARY KEY, request_key TEXT NOT NULL, sample_index INTEGER NOT NULL,"
+    " sample TEXT NOT NULL, digest TEXT NOT NULL, created REAL NOT NULL)",
+    "CREATE INDEX IF NOT EXISTS samples_by_request ON samples (request_key, sample_index)",
+)
+
+
+class _Locked(Exception):
+    """Another process holds a lock that SQLite would not wait for."""
+
+
+def _is_lock_error(exc: BaseException) -> bool:
+    text = str(exc).lower()
+    return isinstance(exc, sqlite3.OperationalError) and ("locked" in text or "busy" in text)
+
+
+@contextmanager
+def _transaction(conn: sqlite3.Connection) -> Iterator[sqlite3.Connection]:
+    """Run the block as one write transaction: committed if it returns, rolled back if not.
+
+    ``BEGIN IMMEDIATE`` takes the write lock up front, so two writers queue on the busy
+    timeout instead of failing half-way through.
+    """
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        yield conn
+        conn.execute("COMMIT")
+    except BaseException:
+        if conn.in_transaction:
+            conn.execute("ROLLBACK")
+        raise
+
+
+@dataclass(frozen=True, slots=True)
+class CacheStats:
+    """What ``nsplan llm cache stats`` reports."""
+
+    path: str
+    samples: int
+    requests: int
+    size_bytes: int
+    journal_mode: str
+    integrity: str
+    models: tuple[tuple[str, str, int], ...]  # (backend, model, samples)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-able form."""
+        return {
+            "path": self.path,
+            "samples": self.samples,
+            "requests": self.requests,
+            "size_bytes": self.size_bytes,
+            "journal_mode": self.journal_mode,
+            "integrity": self.integrity,
+            "models": [{"backend": b, "model": m, "samples": n} for b, m, n in self.models],
+        }
+
+
+class LLMCache:
+    """The SQLite cache file; opening it checks that it is one, and creates it if absent."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        busy_timeout_s: float = 30.0,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self._path = Path(path)
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._conn = self._open(busy_timeout_s)
+
+    @property
+    def path(self) -> Path:
+        """Return the database file's path."""
+        return self._path
+
+    # -- opening --------------------------------------------------------------------------
+
+    def _corrupt(self, what: str, exc: BaseException | None = None) -> CacheCorruptError:
+        detail = f" ({exc})" if exc is not None else ""
+        return CacheCorruptError(
+            f"{self._path} {what}{detail}: it will not be used; delete it, or pass another "
+            "--cache path"
+        )
+
+    def _open(self, busy_timeout_s: float) -> sqlite3.Connection:
+        if self._path.is_dir():
+            raise ConfigError(f"cache path {self._path} is a directory; pass a file path")
+        try:
+            self._path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CacheError(f"cannot create the cache folder {self._path.parent}: {exc}") from exc
+        # SQLite answers "database is locked" at once, without waiting on its busy timeout,
+        # while another process switches a new file to WAL; so opening retries for a while.
+        deadline = time.monotonic() + busy_timeout_s
+        pause = 0.005
+        while True:
+            try:
+                return self._connect(busy_timeout_s)
+            except _Locked as locked:
+                if time.monotonic() + pause > deadline:
+                    raise CacheError(f"the cache {self._path} stayed locked: {locked}") from None
+            time.sleep(pause)
+            pause = min(pause * 2, 0.25)
+
+    def _connect(self, busy_timeout_s: float) -> sqlite3.Connection:
+        try:
+            conn = sqlite3.connect(
+                self._path, timeout=busy_timeout_s, isolation_level=None, check_same_thread=False
+            )
+        except sqlite3.Error as exc:
+            raise CacheError(f"cannot open the cache {self._path}: {exc}") from exc
+        try:
+            conn.execute(f"PRAGMA busy_timeout = {int(busy_timeout_s * 1000)}")
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master")}
+            if not tables:
+                self._initialise(conn)
+                tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master")}
+            self._check_schema(conn, tables)
+            if conn.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
+                conn.execute("PRAGMA journal_mode = WAL")
+            conn.execute("PRAGMA synchronous = NORMAL")  # durable enough with WAL, much faster
+        except CacheCorruptError:
+            conn.close()
+            raise
+        except sqlite3.DatabaseError as exc:
+            conn.close()
+            if _is_lock_error(exc):
+                raise _Locked(str(exc)) from exc
+            raise self._corrupt("is not a valid SQLite database", exc) from exc
+        return conn
+
+    @staticmethod
+    def _initialise(conn: sqlite3.Connection) -> None:
+        # WAL first, while the file is empty; then the tables, in one write transaction that a
+        # concurrent creator waits on (and then finds the tables made).
+        conn.execute("PRAGMA journal_mode = WAL")
+        with _transaction(conn):
+            for statement in _DDL:
+                conn.execute(statement)
+            conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (CACHE_SCHEMA,))
+            conn.execute("INSERT OR IGNORE INTO meta VALUES ('version', ?)", (str(CACHE_VERSION),))
+
+    def _check_schema(self, conn: sqlite3.Connection, tables: set[str]) -> None:
+        if not {"meta", "requests", "samples"} <= tables:
+            raise self._corrupt("is an SQLite database but not an nsplan LLM cache")
+        meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+        if meta.get("schema") != CACHE_SCHEMA:
+            raise self._corrupt("is an SQLite database but not an nsplan LLM cache")
+        if meta.get("version") != str(CACHE_VERSION):
+            raise self._corrupt(
+                f"has cache schema version {meta.get('version')!r}; this nsplan reads "
+                f"version {CACHE_VERSION}"
+            )
+
+    def close(self) -> None:
+        """Close the database connection."""
+        with self._lock:
+            self._conn.close()
+
+    def __enter__(self) -> LLMCache:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- reading and writing ----------------------------------------------------------------
+
+    def get_many(self, keys: Iterable[str]) -> dict[str, Sample]:
+        """Return the stored samples among ``keys`` (verified against their digests)."""
+        wanted = list(keys)
+        if not wanted:
+            return {}
+        marks = ",".join("?" * len(wanted))
+        try:
+            with self._lock:
+                rows = self._conn.execute(
+                    f"SELECT key, sample, digest FROM samples WHERE key IN ({marks})", wanted
+                ).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._corrupt("cannot be read", exc) from exc
+        found: dict[str, Sample] = {}
+        for key, text, digest in rows:
+            if not isinstance(text, str) or hashlib.sha256(text.encode()).hexdigest() != digest:
+                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: digest mismatch)")
+            try:
+                found[key] = Sample.from_dict(json.loads(text), cached=True)
+            except (ValueError, LLMResponseError) as exc:
+                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...)", exc) from exc
+        return found
+
+    def put(
+        self,
+        req_key: str,
+        identity: ModelIdentity,
+        request: LLMRequest,
+        samples: Iterable[Sample],
+    ) -> int:
+        """Store samples of one request in one transaction; return how many were new.
+
+        A sample already stored (another process got there first) is left as it is.
+        """
+        now = self._clock()
+        rows = []
+        for s in samples:
+            text = canonical_json(s.to_dict())
+            digest = hashlib.sha256(text.encode()).hexdigest()
+            rows.append((sample_key(req_key, s.index), req_key, s.index, text, digest, now))
+        if not rows:
+            return 0
+        req_row = (
+            req_key,
+            identity.backend,
+            identity.model,
+            canonical_json(identity.to_dict()),
+            canonical_json(request.cache_form()),
+            now,
+        )
+        try:
+            with self._lock, _transaction(self._conn) as c:
+                c.execute("INSERT OR IGNORE INTO requests VALUES (?, ?, ?, ?, ?, ?)", req_row)
+                before = c.total_changes
+                c.executemany("INSERT OR IGNORE INTO samples VALUES (?, ?, ?, ?, ?, ?)", rows)
+                added = c.total_changes - before
+        except sqlite3.DatabaseError as exc:
+            if _is_lock_error(exc):
+                raise CacheError(f"the cache {self._path} stayed locked: {exc}") from exc
+            raise self._corrupt("cannot be written", exc) from exc
+        return added
+
+    # -- maintenance ------------------------------------------------------------------------
+
+    def stats(self) -> CacheStats:
+        """Count entries, per model, and run SQLite's quick integrity check."""
+        try:
+            with self._lock:
+                c = self._conn
+                samples = c.execute("SELECT COUNT(*) FROM samples").fetchone()[0]
+                requests = c.execute("SELECT COUNT(*) FROM requests").fetchone()[0]
+                models = c.execute(
+                    "SELECT r.backend, r.model, COUNT(s.key) FROM requests r "
+                    "JOIN samples s ON s.request_key = r.request_key "
+                    "GROUP BY r.backend, r.model ORDER BY r.backend, r.model"
+                ).fetchall()
+                journal = c.execute("PRAGMA journal_mode").fetchone()[0]
+                integrity = "; ".join(r[0] for r in c.execute("PRAGMA quick_check"))
+        except sqlite3.DatabaseError as exc:
+            raise self._corrupt("cannot be read", exc) from exc
+        size = sum(
+            p.stat().st_size
+            for p in (self._path, Path(f"{self._path}-wal"), Path(f"{self._path}-shm"))
+            if p.exists()
+        )
+        return CacheStats(
+            path=str(self._path),
+            samples=int(samples),
+            requests=int(requests),
+            size_bytes=size,
+            journal_mode=str(journal),
+            integrity=integrity,
+            models=tuple((str(b), str(m), int(n)) for b, m, n in models),
+        )
+
+    def entries(self) -> Iterator[dict[str, Any]]:
+        """Yield every stored sample with its request and model, as JSON-able records."""
+        query = (
+            "SELECT s.key, s.request_key, r.identity, r.request, s.sample_index, s.sample,"
+            " s.digest, s.created FROM samples s JOIN requests r ON r.request_key = s.request_key"
+            " ORDER BY s.created, s.request_key, s.sample_index"
+        )
+        try:
+            with self._lock:
+                rows = self._conn.execute(query).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._corrupt("cannot be read", exc) from exc
+        for key, rkey, identity, request, index, sample, digest, created in rows:
+            if hashlib.sha256(sample.encode()).hexdigest() != digest:
+                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: digest mismatch)")
+            yield {
+                "key": key,
+                "request_key": rkey,
+                "identity": json.loads(identity),
+                "request": json.loads(request),
+                "sample_index": index,
+                "sample": json.loads(sample),
+                "created": created,
+            }
+
+    def clear(self) -> int:
+        """Delete every entry; return how many samples were deleted."""
+        try:
+            with self._lock:
+                with _transaction(self._conn) as c:
+                    n = c.execute("SELECT COUNT(*) FROM samples").fetchone()[0]
+                    c.execute("DELETE FROM samples")
+                    c.execute("DELETE FROM requests")
+                try:  # give the space back; harmless to skip while another process reads
+                    c.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+                    c.execute("VACUUM")
+                except sqlite3.OperationalError:
+                    pass
+        except sqlite3.DatabaseError as exc:
+            raise self._corrupt("cannot be written", exc) from exc
+        return int(n)
