@@ -75,7 +75,9 @@ def test_openai_backend_from_the_command_line(stub: Callable[..., StubServer]) -
     )  # fmt: skip
     assert code == 0, err
     assert "=== sample 1" in out and "fallbacks: n_separate_requests" in out
-    code, out, err = _run("llm", "info", "--llm", "openai:stub-model", "--llm-base-url", server.url)
+    code, out, err = _run(
+        "llm", "info", "--llm", "openai:stub-model?probe=1", "--llm-base-url", server.url
+    )
     assert code == 0, err
     assert "n > 1:" in out and "no" in out.split("n > 1:")[1].splitlines()[0]
 

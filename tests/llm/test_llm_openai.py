@@ -138,7 +138,7 @@ def test_server_refusing_logprobs_falls_back(stub: StubFactory) -> None:
 def test_rate_limits_are_retried_with_backoff(stub: StubFactory, sleeps: list[float]) -> None:
     """429s are retried with growing, jittered delays, then the call succeeds."""
     server = stub(fail_first=3, fail_status=429)
-    done = _model(server.url, sleeps).complete(CHAT)
+    done = _model(server.url, sleeps, max_retries=4).complete(CHAT)
     assert len(done.samples) == 3
     assert len(sleeps) == 3
     assert 0.25 <= sleeps[0] <= 0.75 and 1.0 <= sleeps[2] <= 3.0
@@ -213,12 +213,84 @@ def test_timeout_is_a_connection_error(stub: StubFactory, sleeps: list[float]) -
     assert time.monotonic() - start < 1.4
 
 
-def test_info_probes_n_and_logprobs(stub: StubFactory) -> None:
-    """info() reports context size from /models and probes n and logprobs support."""
-    good = _model(stub(context_length=4096).url).info()
+def test_info_probes_n_and_logprobs_only_when_asked(stub: StubFactory) -> None:
+    """With probe on, info() tests n and logprobs; context size comes from /models."""
+    good = _model(stub(context_length=4096).url, probe=True).info()
     assert (good.context_size, good.supports_n, good.supports_logprobs) == (4096, True, True)
-    poor = _model(stub(refuse_n=True, omit_logprobs=True, list_models=False).url).info()
-    assert (poor.context_size, poor.supports_n, poor.supports_logprobs) == (None, False, False)
+    poor = _model(stub(refuse_n=True, omit_logprobs=True, list_models=False).url, probe=True)
+    described = poor.info()
+    assert (described.context_size, described.supports_n, described.supports_logprobs) == (
+        None,
+        False,
+        False,
+    )
+
+
+def test_info_sends_no_billable_request_by_default(stub: StubFactory) -> None:
+    """info() without ?probe=1 reads /models only: n and logprobs are reported as unknown."""
+    server = stub(context_length=4096)
+    info = make_model(f"openai:stub-model?base_url={server.url}", env={}).info()
+    assert server.seen.generation_bodies() == []
+    assert (info.context_size, info.supports_n, info.supports_logprobs) == (4096, None, None)
+    assert "probe=1" in dict(info.details)["probe"]
+    probed = make_model(f"openai:stub-model?base_url={server.url}&probe=1", env={}).info()
+    assert len(server.seen.generation_bodies()) == 1
+    assert probed.supports_n is True and probed.supports_logprobs is True
+
+
+class _SilentServer:
+    """A real TCP server on 127.0.0.1 that accepts connections and never answers."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.accepted: list[socket.socket] = []
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.accepted.append(conn)  # held open, never read from or written to
+
+    def close(self) -> None:
+        self.sock.close()
+        for conn in self.accepted:
+            conn.close()
+
+
+def test_a_server_that_accepts_and_never_answers_fails_within_the_budget() -> None:
+    """Each attempt waits `timeout`, retries follow, and `total_timeout` caps the whole wait."""
+    silent = _SilentServer()
+    try:
+        base = f"openai:m?base_url=http://127.0.0.1:{silent.port}/v1&connect_timeout=0.3"
+        start = time.monotonic()
+        with pytest.raises(LLMConnectionError, match="did not answer within 0.3 s"):
+            make_model(f"{base}&timeout=0.3&retries=1", env={}).complete(CHAT)
+        assert 0.6 <= time.monotonic() - start < 3.0
+        assert len(silent.accepted) == 2  # one attempt and one retry, each connected
+        start = time.monotonic()
+        with pytest.raises(LLMConnectionError, match="did not answer"):
+            make_model(f"{base}&timeout=0.5&retries=20&total_timeout=1.2", env={}).complete(CHAT)
+        assert time.monotonic() - start < 2.5  # the total, not 21 attempts of 0.5 s
+    finally:
+        silent.close()
+
+
+def test_default_waits_are_ones_a_user_would_sit_through() -> None:
+    """The defaults: 10 s to connect, 60 s per reply, 2 retries, 150 s for a request in all."""
+    model = make_model("openai:m?base_url=http://127.0.0.1:9/v1", env={})
+    assert isinstance(model, OpenAICompatModel)
+    config = model.config
+    assert (config.connect_timeout_s, config.timeout_s, config.max_retries) == (10.0, 60.0, 2)
+    assert config.total_timeout_s == 150.0
+    assert config.probe is False
 
 
 def test_missing_key_for_openai_itself_is_a_config_error() -> None:

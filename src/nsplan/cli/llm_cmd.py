@@ -33,7 +33,7 @@ from nsplan.llm import (
 __all__ = ["ENV_CACHE", "add_llm_arguments", "cache_path", "model_from_args", "register"]
 
 ENV_CACHE = "NSPLAN_CACHE"
-_DEFAULT_CACHE = "~/.cache/nsplan/llm.sqlite3"
+_DEFAULT_CACHE = "$XDG_CACHE_HOME/nsplan/llm.sqlite3, else ~/.cache/nsplan/llm.sqlite3"
 
 
 def add_llm_arguments(parser: argparse.ArgumentParser, *, cache: bool = True) -> None:
@@ -73,10 +73,19 @@ def add_cache_path_argument(parser: argparse.ArgumentParser | Any) -> None:
 
 
 def cache_path(args: argparse.Namespace, env: Mapping[str, str] | None = None) -> Path:
-    """Return the cache file named by ``--cache``, ``$NSPLAN_CACHE`` or the default."""
+    """Return the cache file named by ``--cache``, ``$NSPLAN_CACHE`` or the default.
+
+    The default follows the XDG base-directory rules: ``$XDG_CACHE_HOME/nsplan/llm.sqlite3``
+    when that variable holds an absolute path (the specification says to ignore a relative
+    one), else ``~/.cache/nsplan/llm.sqlite3``.
+    """
     source = os.environ if env is None else env
-    chosen = getattr(args, "cache", None) or source.get(ENV_CACHE) or _DEFAULT_CACHE
-    return Path(chosen).expanduser()
+    chosen = getattr(args, "cache", None) or source.get(ENV_CACHE)
+    if chosen:
+        return Path(chosen).expanduser()
+    xdg = source.get("XDG_CACHE_HOME", "")
+    root = Path(xdg) if xdg and Path(xdg).is_absolute() else Path("~/.cache").expanduser()
+    return root / "nsplan" / "llm.sqlite3"
 
 
 def model_from_args(
@@ -90,7 +99,10 @@ def model_from_args(
     mode = CacheMode.parse(getattr(args, "cache_mode", CacheMode.OFF.value))
     if mode is CacheMode.OFF:
         return model
-    return CachedModel(model, LLMCache(cache_path(args, env)), mode)
+    # Replay only reads: open read-only, so a cache in a read-only folder replays, and a
+    # mistyped path is reported instead of becoming an empty database.
+    cache = LLMCache(cache_path(args, env), readonly=mode is CacheMode.REPLAY)
+    return CachedModel(model, cache, mode)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -270,11 +282,11 @@ def _print_completion(completion: Completion, out: TextIO, *, tokens: bool) -> N
 
 
 def _run_cache_stats(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    with LLMCache(cache_path(args)) as cache:
+    with LLMCache(cache_path(args), readonly=True) as cache:
         stats = cache.stats()
     if args.json:
         print(json.dumps(stats.to_dict(), indent=2), file=out)
-        return 0
+        return _integrity_code(stats.integrity, err)
     print(f"cache:      {stats.path}", file=out)
     print(f"samples:    {stats.samples}", file=out)
     print(f"requests:   {stats.requests}", file=out)
@@ -283,11 +295,21 @@ def _run_cache_stats(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     print(f"integrity:  {stats.integrity}", file=out)
     for backend, model, n in stats.models:
         print(f"  {backend} {model}: {n} samples", file=out)
-    return 0
+    return _integrity_code(stats.integrity, err)
+
+
+def _integrity_code(integrity: str, err: TextIO) -> int:
+    """Return 0 for a sound file, else say so and return 3 (replay and export refuse it)."""
+    from nsplan.cli.main import EXIT_FAILURE  # here: main imports this module
+
+    if integrity == "ok":
+        return 0
+    print(f"nsplan: error: the cache is damaged: {integrity}", file=err)
+    return EXIT_FAILURE
 
 
 def _run_cache_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    with LLMCache(cache_path(args)) as cache:
+    with LLMCache(cache_path(args), readonly=True) as cache:
         if args.output:
             target = Path(args.output)
             try:
@@ -310,7 +332,7 @@ def _write_entries(cache: LLMCache, stream: TextIO) -> int:
 
 
 def _run_cache_clear(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    with LLMCache(cache_path(args)) as cache:
+    with LLMCache(cache_path(args), create=False) as cache:
         removed = cache.clear()
     print(f"removed {removed} samples from {cache.path}", file=out)
     return 0

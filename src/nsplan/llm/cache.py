@@ -62,6 +62,12 @@ class CachedModel:
     ) -> None:
         if cache is None and mode is not CacheMode.OFF:
             raise ConfigError(f"cache mode {mode.value!r} needs a cache file")
+        if cache is not None and cache.readonly and mode is CacheMode.READ_WRITE:
+            # Found now, not after the model has spent a call whose answer could not be kept.
+            raise ConfigError(
+                f"cache mode rw needs a writable cache, but {cache.path} was opened read-only: "
+                "use --cache-mode replay, or pass a writable --cache path"
+            )
         self._model = model
         self._cache = cache
         self._mode = mode

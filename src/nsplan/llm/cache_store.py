@@ -49,6 +49,34 @@ def _is_lock_error(exc: BaseException) -> bool:
     return isinstance(exc, sqlite3.OperationalError) and ("locked" in text or "busy" in text)
 
 
+def _is_access_error(exc: BaseException) -> bool:
+    """Tell "this file or folder may not be written" apart from a damaged database."""
+    text = str(exc).lower()
+    return isinstance(exc, sqlite3.OperationalError) and (
+        "readonly" in text or "read-only" in text or "unable to open" in text
+    )
+
+
+def _damage(text: object, digest: object) -> str | None:
+    """Return what is wrong with a stored sample, or None when it reads back as a Sample."""
+    if not isinstance(text, str) or hashlib.sha256(text.encode()).hexdigest() != digest:
+        return "digest mismatch"
+    try:
+        Sample.from_dict(json.loads(text))
+    except (ValueError, LLMResponseError) as exc:
+        return f"not a stored sample: {exc}"
+    return None
+
+
+def _json_damage(text: object) -> str | None:
+    """Return what is wrong with a stored JSON object, or None."""
+    try:
+        data = json.loads(str(text)) if isinstance(text, str) else None
+    except ValueError as exc:
+        return f"not JSON: {exc}"
+    return None if isinstance(data, dict) else "not a JSON object"
+
+
 @contextmanager
 def _transaction(conn: sqlite3.Connection) -> Iterator[sqlite3.Connection]:
     """Run the block as one write transaction: committed if it returns, rolled back if not.
@@ -92,24 +120,45 @@ class CacheStats:
 
 
 class LLMCache:
-    """The SQLite cache file; opening it checks that it is one, and creates it if absent."""
+    """The SQLite cache file; opening it checks that it is one (and that it can be written).
+
+    ``readonly=True`` opens an existing file for reading only, as replay, ``stats`` and
+    ``export`` need: it works in a read-only folder and never creates or changes a file.
+    Otherwise the file is created if absent (unless ``create=False``), and opening fails at
+    once, before any model is called, when it cannot be written.
+    """
 
     def __init__(
         self,
         path: str | Path,
         *,
+        readonly: bool = False,
+        create: bool = True,
         busy_timeout_s: float = 30.0,
         clock: Callable[[], float] = time.time,
     ) -> None:
         self._path = Path(path)
+        self._readonly = readonly
         self._clock = clock
         self._lock = threading.Lock()
-        self._conn = self._open(busy_timeout_s)
+        if self._path.is_dir():
+            raise ConfigError(f"cache path {self._path} is a directory; pass a file path")
+        if (readonly or not create) and not self._path.exists():
+            raise ConfigError(
+                f"the cache file {self._path} does not exist (check the --cache path or "
+                f"${{NSPLAN_CACHE}}; record one first with --cache-mode rw)"
+            )
+        self._conn = self._open_readonly(busy_timeout_s) if readonly else self._open(busy_timeout_s)
 
     @property
     def path(self) -> Path:
         """Return the database file's path."""
         return self._path
+
+    @property
+    def readonly(self) -> bool:
+        """Return True when the file was opened for reading only."""
+        return self._readonly
 
     # -- opening --------------------------------------------------------------------------
 
@@ -120,9 +169,13 @@ class LLMCache:
             "--cache path"
         )
 
+    def _not_writable(self, exc: BaseException) -> ConfigError:
+        return ConfigError(
+            f"the cache {self._path} cannot be written ({exc}): read it with --cache-mode "
+            "replay, make it and its folder writable, or pass another --cache path"
+        )
+
     def _open(self, busy_timeout_s: float) -> sqlite3.Connection:
-        if self._path.is_dir():
-            raise ConfigError(f"cache path {self._path} is a directory; pass a file path")
         try:
             self._path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -146,7 +199,7 @@ class LLMCache:
                 self._path, timeout=busy_timeout_s, isolation_level=None, check_same_thread=False
             )
         except sqlite3.Error as exc:
-            raise CacheError(f"cannot open the cache {self._path}: {exc}") from exc
+            raise self._not_writable(exc) from exc
         try:
             conn.execute(f"PRAGMA busy_timeout = {int(busy_timeout_s * 1000)}")
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master")}
@@ -157,15 +210,70 @@ class LLMCache:
             if conn.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
                 conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = NORMAL")  # durable enough with WAL, much faster
-        except CacheCorruptError:
+            self._check_writable(conn)
+        except (CacheCorruptError, ConfigError):
             conn.close()
             raise
         except sqlite3.DatabaseError as exc:
             conn.close()
             if _is_lock_error(exc):
                 raise _Locked(str(exc)) from exc
+            if _is_access_error(exc):
+                raise self._not_writable(exc) from exc
             raise self._corrupt("is not a valid SQLite database", exc) from exc
         return conn
+
+    @staticmethod
+    def _check_writable(conn: sqlite3.Connection) -> None:
+        """Write to the file and roll back, so a read-only file fails now, not after a call.
+
+        SQLite opens a file it may not write read-only without saying so, and only the first
+        real write fails; ``BEGIN IMMEDIATE`` alone succeeds.
+        """
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            conn.execute("UPDATE meta SET value = value WHERE key = 'schema'")
+        finally:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+
+    def _open_readonly(self, busy_timeout_s: float) -> sqlite3.Connection:
+        """Open for reading only; in a folder where SQLite cannot make its -shm file, immutable.
+
+        A WAL database needs a shared-memory file beside it even to be read. Where the folder
+        is read-only that file cannot be made, so nobody can be writing the database through
+        WAL either, and it is opened as immutable (the unmerged tail of a left-over -wal file,
+        if any, is then not seen: such entries read as misses, never as damaged ones).
+        """
+        uri = self._path.resolve().as_uri()
+        last: sqlite3.Error | None = None
+        for query in ("?mode=ro", "?mode=ro&immutable=1"):
+            try:
+                conn = sqlite3.connect(
+                    uri + query,
+                    uri=True,
+                    timeout=busy_timeout_s,
+                    isolation_level=None,
+                    check_same_thread=False,
+                )
+            except sqlite3.Error as exc:
+                last = exc
+                continue
+            try:
+                conn.execute(f"PRAGMA busy_timeout = {int(busy_timeout_s * 1000)}")
+                tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master")}
+                self._check_schema(conn, tables)
+            except CacheCorruptError:
+                conn.close()
+                raise
+            except sqlite3.DatabaseError as exc:
+                conn.close()
+                if _is_access_error(exc) or _is_lock_error(exc):
+                    last = exc
+                    continue
+                raise self._corrupt("is not a valid SQLite database", exc) from exc
+            return conn
+        raise CacheError(f"cannot open the cache {self._path} for reading: {last}")
 
     @staticmethod
     def _initialise(conn: sqlite3.Connection) -> None:
@@ -218,13 +326,18 @@ class LLMCache:
             raise self._corrupt("cannot be read", exc) from exc
         found: dict[str, Sample] = {}
         for key, text, digest in rows:
-            if not isinstance(text, str) or hashlib.sha256(text.encode()).hexdigest() != digest:
-                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: digest mismatch)")
-            try:
-                found[key] = Sample.from_dict(json.loads(text), cached=True)
-            except (ValueError, LLMResponseError) as exc:
-                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...)", exc) from exc
+            found[key] = self._verified(key, text, digest)
         return found
+
+    def _verified(self, key: str, text: object, digest: object) -> Sample:
+        """Return the stored sample, or raise CacheCorruptError naming what is wrong with it.
+
+        The one check behind every read, ``entries`` and ``stats``, so that they agree.
+        """
+        problem = _damage(text, digest)
+        if problem is not None:
+            raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: {problem})")
+        return Sample.from_dict(json.loads(str(text)), cached=True)
 
     def put(
         self,
@@ -237,6 +350,8 @@ class LLMCache:
 
         A sample already stored (another process got there first) is left as it is.
         """
+        if self._readonly:
+            raise ConfigError(f"the cache {self._path} was opened read-only: nothing is stored")
         now = self._clock()
         rows = []
         for s in samples:
@@ -268,7 +383,12 @@ class LLMCache:
     # -- maintenance ------------------------------------------------------------------------
 
     def stats(self) -> CacheStats:
-        """Count entries, per model, and run SQLite's quick integrity check."""
+        """Count entries, per model, and check the file as every read checks it.
+
+        ``integrity`` is "ok" only when SQLite's quick check passes and every entry passes the
+        check that ``get_many`` and ``entries`` apply, so that stats never calls "ok" a file
+        that a replay or an export rejects.
+        """
         try:
             with self._lock:
                 c = self._conn
@@ -280,7 +400,21 @@ class LLMCache:
                     "GROUP BY r.backend, r.model ORDER BY r.backend, r.model"
                 ).fetchall()
                 journal = c.execute("PRAGMA journal_mode").fetchone()[0]
-                integrity = "; ".join(r[0] for r in c.execute("PRAGMA quick_check"))
+                checks = [str(r[0]) for r in c.execute("PRAGMA quick_check")]
+                damaged = [
+                    (key, problem)
+                    for key, text, digest in c.execute(
+                        "SELECT key, sample, digest FROM samples ORDER BY key"
+                    )
+                    if (problem := _damage(text, digest)) is not None
+                ]
+                damaged += [
+                    (key, problem)
+                    for key, identity, request in c.execute(
+                        "SELECT request_key, identity, request FROM requests ORDER BY request_key"
+                    )
+                    if (problem := _json_damage(identity) or _json_damage(request)) is not None
+                ]
         except sqlite3.DatabaseError as exc:
             raise self._corrupt("cannot be read", exc) from exc
         size = sum(
@@ -288,13 +422,17 @@ class LLMCache:
             for p in (self._path, Path(f"{self._path}-wal"), Path(f"{self._path}-shm"))
             if p.exists()
         )
+        if damaged:
+            key, problem = damaged[0]
+            checks = [c for c in checks if c != "ok"]
+            checks.append(f"{len(damaged)} damaged entries (first: key {key[:16]}...: {problem})")
         return CacheStats(
             path=str(self._path),
             samples=int(samples),
             requests=int(requests),
             size_bytes=size,
             journal_mode=str(journal),
-            integrity=integrity,
+            integrity="; ".join(checks),
             models=tuple((str(b), str(m), int(n)) for b, m, n in models),
         )
 
@@ -311,8 +449,10 @@ class LLMCache:
         except sqlite3.DatabaseError as exc:
             raise self._corrupt("cannot be read", exc) from exc
         for key, rkey, identity, request, index, sample, digest, created in rows:
-            if hashlib.sha256(sample.encode()).hexdigest() != digest:
-                raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: digest mismatch)")
+            self._verified(key, sample, digest)
+            problem = _json_damage(identity) or _json_damage(request)
+            if problem is not None:
+                raise self._corrupt(f"holds a damaged request (key {rkey[:16]}...: {problem})")
             yield {
                 "key": key,
                 "request_key": rkey,
@@ -325,6 +465,8 @@ class LLMCache:
 
     def clear(self) -> int:
         """Delete every entry; return how many samples were deleted."""
+        if self._readonly:
+            raise ConfigError(f"the cache {self._path} was opened read-only: nothing is cleared")
         try:
             with self._lock:
                 with _transaction(self._conn) as c:

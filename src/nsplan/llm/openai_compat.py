@@ -11,6 +11,7 @@ Retries and the mapping of HTTP errors live in ``openai_errors``.
 from __future__ import annotations
 
 import json
+import math
 import random
 import threading
 import time
@@ -38,9 +39,22 @@ from nsplan.llm.types import (
     sample_seed,
 )
 
-__all__ = ["DEFAULT_OPENAI_BASE_URL", "OpenAICompatModel", "OpenAIConfig"]
+__all__ = [
+    "DEFAULT_CONNECT_TIMEOUT_S",
+    "DEFAULT_OPENAI_BASE_URL",
+    "DEFAULT_RETRIES",
+    "DEFAULT_TIMEOUT_S",
+    "DEFAULT_TOTAL_TIMEOUT_S",
+    "OpenAICompatModel",
+    "OpenAIConfig",
+]
 
 DEFAULT_OPENAI_BASE_URL = "https://api.openai.com/v1"
+#: Seconds to wait for a reply, to connect, and for one request with all its retries.
+DEFAULT_TIMEOUT_S = 60.0
+DEFAULT_CONNECT_TIMEOUT_S = 10.0
+DEFAULT_TOTAL_TIMEOUT_S = 150.0
+DEFAULT_RETRIES = 2
 _CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
 
 T = TypeVar("T")
@@ -48,22 +62,40 @@ T = TypeVar("T")
 
 @dataclass(frozen=True, slots=True)
 class OpenAIConfig:
-    """Where the server is, how long to wait, and how often to retry."""
+    """Where the server is, how long to wait, and how often to retry.
+
+    The defaults bound what a user waits for a server that accepts the connection and never
+    answers: each attempt waits at most ``timeout_s`` (60 s) for the reply, at most
+    ``max_retries`` (2) retries follow, and one request with its retries never takes longer
+    than ``total_timeout_s`` (150 s). A server that is not there at all fails within
+    ``connect_timeout_s`` (10 s) per attempt. Raise ``timeout`` for a slow model on a CPU
+    server (``--llm 'openai:MODEL?timeout=300&total_timeout=900'``).
+    """
 
     model: str
     base_url: str | None = None
     api_key: str | None = None
-    timeout_s: float = 60.0
-    max_retries: int = 4
+    timeout_s: float = DEFAULT_TIMEOUT_S
+    connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
+    total_timeout_s: float = DEFAULT_TOTAL_TIMEOUT_S
+    max_retries: int = DEFAULT_RETRIES
     backoff_s: float = 0.5
     max_backoff_s: float = 30.0
     context_size: int | None = None
+    #: Let ``info()`` send a one-token, two-sample request to find out whether the server
+    #: does n > 1 and log-probabilities. Off by default: on a paid API that call is billed.
+    probe: bool = False
 
     def __post_init__(self) -> None:
         if not self.model:
             raise LLMConfigError("openai backend needs a model name: --llm openai:MODEL")
-        if self.timeout_s <= 0:
-            raise ConfigError(f"timeout must be positive, not {self.timeout_s}")
+        for name, value in (
+            ("timeout", self.timeout_s),
+            ("connect_timeout", self.connect_timeout_s),
+            ("total_timeout", self.total_timeout_s),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a positive number of seconds, not {value}")
         if self.max_retries < 0:
             raise ConfigError(f"retries must be >= 0, not {self.max_retries}")
 
@@ -121,7 +153,7 @@ class OpenAICompatModel:
                 self._client = openai.OpenAI(
                     api_key=key,
                     base_url=self._config.url,
-                    timeout=self._config.timeout_s,
+                    timeout=self._timeout(self._config.timeout_s),
                     max_retries=0,
                 )
             return self._client
@@ -205,7 +237,7 @@ class OpenAICompatModel:
                 kwargs["logprobs"] = 1
             create = client.completions.with_raw_response.create
         start = self._clock()
-        raw = self._with_retries(lambda: create(**kwargs), refusable=True)
+        raw = self._with_retries(lambda timeout: create(**kwargs, timeout=timeout), refusable=True)
         elapsed = self._clock() - start
         return self._json(raw), elapsed
 
@@ -235,15 +267,45 @@ class OpenAICompatModel:
             timeout_s=cfg.timeout_s,
         )
 
-    def _with_retries(self, call: Callable[[], T], *, refusable: bool = False) -> T:
+    def _timeout(self, read_s: float) -> Any:
+        import openai
+
+        connect = min(self._config.connect_timeout_s, read_s)
+        return openai.Timeout(read_s, connect=connect)
+
+    def _with_retries(self, call: Callable[[Any], T], *, refusable: bool = False) -> T:
+        """Run ``call(timeout)`` with retries, all within ``total_timeout_s``.
+
+        Each attempt gets the read timeout or what is left of the total, whichever is less;
+        no attempt starts with less than a tenth of a second left.
+        """
+        deadline = time.monotonic() + self._config.total_timeout_s
+
+        def left() -> float:
+            return deadline - time.monotonic()
+
+        def attempt() -> T:
+            return call(self._timeout(max(min(self._config.timeout_s, left()), 0.1)))
+
         return with_retries(
-            call, self._policy(), sleep=self._sleep, rng=self._rng, refusable=refusable
+            attempt,
+            self._policy(),
+            sleep=lambda s: self._sleep(max(min(s, left() - 0.1), 0.0)),
+            rng=self._rng,
+            refusable=refusable,
+            keep_going=lambda: left() > 0.1,
         )
 
     # -- description ----------------------------------------------------------------------
 
     def info(self) -> ModelInfo:
-        """Describe the model, probing the server with a one-token request for n and logprobs."""
+        """Describe the model from the server's /models listing.
+
+        Whether the server does n > 1 and log-probabilities is known only from a generation:
+        from earlier calls of this object, or, with the ``probe`` option, from a one-token
+        two-sample request sent now. Without either it is reported as unknown (None), never
+        guessed, and nothing billable is sent.
+        """
         client = self._get_client()
         details: list[tuple[str, str]] = [("base_url", self._config.url)]
         context = self._config.context_size
@@ -256,17 +318,27 @@ class OpenAICompatModel:
             details.append(("listed_by_server", "yes"))
             if context is None:
                 context = _context_from_entry(entry)
-        probe = LLMRequest(
-            messages=(ChatMessage("user", "Say OK."),), n=2, max_tokens=1, temperature=1.0
-        )
-        self.complete(probe)
-        details.append(("n_strategy", "native n" if self._native_n else "one request per sample"))
+        if self._config.probe:
+            probe = LLMRequest(
+                messages=(ChatMessage("user", "Say OK."),), n=2, max_tokens=1, temperature=1.0
+            )
+            self.complete(probe)
+            if self._logprobs is None:  # asked for, and the reply came without them
+                self._logprobs = False
+            details.append(("probe", "sent (one request, n=2, max_tokens=1)"))
+        else:
+            details.append(
+                ("probe", "not sent: add ?probe=1 to test n and logprobs (a billable request)")
+            )
+        if self._native_n is not None:
+            strategy = "native n" if self._native_n else "one request per sample"
+            details.append(("n_strategy", strategy))
         return ModelInfo(
             backend="openai",
             model=self._config.model,
             context_size=context,
-            supports_logprobs=bool(self._logprobs),
-            supports_n=bool(self._native_n),
+            supports_logprobs=self._logprobs,
+            supports_n=self._native_n,
             multimodal=None,
             details=tuple(details),
         )
@@ -276,7 +348,9 @@ class OpenAICompatModel:
         import openai
 
         try:
-            raw = self._with_retries(lambda: client.models.with_raw_response.list())
+            raw = self._with_retries(
+                lambda timeout: client.models.with_raw_response.list(timeout=timeout)
+            )
         except LLMConfigError as exc:
             if isinstance(exc.__cause__, openai.NotFoundError):
                 return None

@@ -7,6 +7,13 @@ Grammar: ``BACKEND[:TARGET][?KEY=VALUE&KEY=VALUE...]``, for example::
     gguf:/models/qwen2.5-1.5b-q4_k_m.gguf?threads=8&gpu_layers=99
     openai:gpt-4o-mini                        OPENAI_API_KEY; base URL from --llm-base-url
     openai:Qwen/Qwen2.5-7B-Instruct?base_url=http://127.0.0.1:8000/v1&timeout=120
+
+``openai:`` options: ``base_url``; ``timeout`` (seconds to wait for a reply, default 60),
+``connect_timeout`` (default 10), ``total_timeout`` (one request with its retries, default
+150), ``retries`` (default 2): a server that accepts and never answers fails within 150 s;
+``context`` (context size, when the server does not list it); ``api_key_env`` (the variable
+holding the key, default OPENAI_API_KEY); ``probe=1`` (let ``llm info`` send a one-token
+request to test n and log-probabilities; off because it is billed).
     hf:/models/SmolLM2-360M-Instruct?device=cuda&dtype=bfloat16
 
 The default spec comes from the environment variable ``NSPLAN_LLM``, else ``embedded``.
@@ -69,6 +76,17 @@ class LLMSpec:
             raise LLMConfigError(
                 f"--llm {self}: option {key} must be an integer, not {value!r}"
             ) from None
+
+    def get_bool(self, key: str, default: bool) -> bool:
+        """Return option ``key`` as a boolean: 1/true/yes or 0/false/no."""
+        value = self.get(key)
+        if value is None:
+            return default
+        if value.lower() in ("1", "true", "yes", "on"):
+            return True
+        if value.lower() in ("0", "false", "no", "off"):
+            return False
+        raise LLMConfigError(f"--llm {self}: option {key} must be 1/true/yes or 0/false/no")
 
     def get_float(self, key: str, default: float) -> float:
         """Return option ``key`` as a float (``default`` when absent)."""
@@ -178,6 +196,7 @@ def _make_gguf(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
 
 
 def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
+    from nsplan.llm import openai_compat as oa
     from nsplan.llm.openai_compat import OpenAICompatModel, OpenAIConfig
 
     key_env = spec.get("api_key_env") or "OPENAI_API_KEY"
@@ -188,9 +207,12 @@ def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
             model=spec.target or "",
             base_url=base_url,
             api_key=ctx.env.get(key_env) or None,
-            timeout_s=spec.get_float("timeout", 60.0),
-            max_retries=spec.get_int("retries", 4),
+            timeout_s=spec.get_float("timeout", oa.DEFAULT_TIMEOUT_S),
+            connect_timeout_s=spec.get_float("connect_timeout", oa.DEFAULT_CONNECT_TIMEOUT_S),
+            total_timeout_s=spec.get_float("total_timeout", oa.DEFAULT_TOTAL_TIMEOUT_S),
+            max_retries=spec.get_int("retries", oa.DEFAULT_RETRIES),
             context_size=context if context > 0 else None,
+            probe=spec.get_bool("probe", False),
         )
     )
 
@@ -219,7 +241,18 @@ BACKENDS: dict[str, BackendFactory] = {
 _OPTIONS: dict[str, frozenset[str]] = {
     "embedded": frozenset({"n_ctx", "threads", "parallel", "gpu_layers"}),
     "gguf": frozenset({"n_ctx", "threads", "parallel", "gpu_layers", "mmproj"}),
-    "openai": frozenset({"base_url", "timeout", "retries", "context", "api_key_env"}),
+    "openai": frozenset(
+        {
+            "base_url",
+            "timeout",
+            "connect_timeout",
+            "total_timeout",
+            "retries",
+            "context",
+            "api_key_env",
+            "probe",
+        }
+    ),
     "hf": frozenset({"device", "dtype"}),
 }
 
