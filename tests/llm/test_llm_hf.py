@@ -105,6 +105,24 @@ def test_folder_errors_need_no_torch(tmp_path: Path) -> None:
         HFConfig(tmp_path, device="tpu")
 
 
+def test_without_numpy_the_spec_names_the_extra(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--llm hf:DIR without the extra's numpy: LLMConfigError naming pip install 'nsplan[hf]'.
+
+    ``sys.modules[name] = None`` makes Python's import of that name fail as if it were absent.
+    """
+    import sys
+
+    monkeypatch.setitem(sys.modules, "numpy", None)
+    monkeypatch.delitem(sys.modules, "nsplan.llm.hf", raising=False)
+    with pytest.raises(LLMConfigError, match=r"numpy is not installed.*pip install 'nsplan\[hf\]'"):
+        make_model(f"hf:{tmp_path}")
+    out, err = io.StringIO(), io.StringIO()
+    assert main(["llm", "info", "--llm", f"hf:{tmp_path}"], out=out, err=err) == 2
+    assert "nsplan[hf]" in err.getvalue() and "Traceback" not in err.getvalue()
+
+
 _HAVE_TORCH = all(importlib.util.find_spec(m) for m in ("torch", "transformers"))
 
 

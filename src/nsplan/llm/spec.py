@@ -218,7 +218,14 @@ def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
 
 
 def _make_hf(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
-    from nsplan.llm.hf import HFConfig, HFModel
+    try:
+        from nsplan.llm.hf import HFConfig, HFModel
+    except ImportError as exc:  # numpy (imported by the module) comes with the extra
+        missing = exc.name or "a dependency"
+        raise LLMConfigError(
+            f"the hf backend needs the optional hf extra ({missing} is not installed): "
+            "pip install 'nsplan[hf]'"
+        ) from exc
 
     return HFModel(
         HFConfig(
