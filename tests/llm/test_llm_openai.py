@@ -346,3 +346,46 @@ def test_against_llama_cpp_http_server(embedded_model: object) -> None:
     model.close()
     with pytest.raises(LLMConfigError, match="API key"):  # the server beside the model is keyed
         _model(url, model="smollm2", max_retries=0).complete(request)
+
+
+_GBNF = 'root ::= "(pick-up a)" | "(stack a b)"'
+
+
+@pytest.mark.parametrize(
+    ("option", "field"), [("&grammar=llama", "grammar"), ("&grammar=vllm", "guided_grammar")]
+)
+def test_grammar_is_sent_in_the_field_the_spec_names(
+    stub: StubFactory, option: str, field: str
+) -> None:
+    """grammar=llama sends llama.cpp's `grammar` field, grammar=vllm vLLM's `guided_grammar`."""
+    server = stub()
+    model = make_model(f"openai:stub-model?base_url={server.url}{option}", env={})
+    done = model.complete(LLMRequest(prompt="(", n=2, grammar=_GBNF))
+    assert Fallback.NO_GRAMMAR not in done.fallbacks
+    body = server.seen.generation_bodies()[0]
+    assert body[field] == _GBNF
+    (other,) = {"grammar", "guided_grammar"} - {field}
+    assert other not in body
+    model.complete(LLMRequest(prompt="(", n=1))  # no grammar asked: none sent
+    assert field not in server.seen.generation_bodies()[-1]
+
+
+def test_grammar_is_dropped_and_recorded_by_default(stub: StubFactory, tmp_cache: str) -> None:
+    """Without a grammar option the grammar is not sent and every sample says no_grammar."""
+    server = stub()
+    plain = make_model(f"openai:stub-model?base_url={server.url}", env={})
+    done = CachedModel(plain, LLMCache(tmp_cache)).complete(
+        LLMRequest(prompt="(", n=2, grammar=_GBNF)
+    )
+    assert Fallback.NO_GRAMMAR in done.fallbacks
+    assert all(Fallback.NO_GRAMMAR in s.fallbacks for s in done.samples)
+    body = server.seen.generation_bodies()[0]
+    assert "grammar" not in body and "guided_grammar" not in body
+    again = CachedModel(plain, LLMCache(tmp_cache)).complete(
+        LLMRequest(prompt="(", n=2, grammar=_GBNF)
+    )
+    assert again.cached_samples == 2 and Fallback.NO_GRAMMAR in again.fallbacks
+    llama = make_model(f"openai:stub-model?base_url={server.url}&grammar=llama", env={})
+    assert llama.identity != plain.identity  # constrained samples are cached apart
+    with pytest.raises(LLMConfigError, match="grammar must be one of"):
+        make_model(f"openai:stub-model?base_url={server.url}&grammar=sglang", env={})

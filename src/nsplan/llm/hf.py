@@ -25,6 +25,7 @@ from nsplan.llm._align import RawToken
 from nsplan.llm._reply import ParsedChoice, build_sample
 from nsplan.llm.types import (
     Completion,
+    Fallback,
     FinishReason,
     LLMRequest,
     ModelIdentity,
@@ -291,6 +292,8 @@ class HFModel:
             )
         eos_ids = _eos_ids(model, tokenizer)
         detokenize = _detokenizer(tokenizer, prompt_ids)
+        # No GBNF engine here: a grammar is dropped, and every sample says so.
+        dropped = (Fallback.NO_GRAMMAR,) if request.grammar is not None else ()
 
         start = self._clock()
         samples: list[Sample] = []
@@ -322,7 +325,7 @@ class HFModel:
             )
             usage = Usage(len(prompt_ids), len(decoded.tokens), self._clock() - t0)
             choice = ParsedChoice(index, decoded.text, decoded.tokens, decoded.finish_reason)
-            samples.append(build_sample(choice, index, usage))
+            samples.append(build_sample(choice, index, usage, fallbacks=dropped))
         frozen = tuple(samples)
         total = Usage(
             len(prompt_ids) * len(frozen),

@@ -45,6 +45,7 @@ __all__ = [
     "DEFAULT_RETRIES",
     "DEFAULT_TIMEOUT_S",
     "DEFAULT_TOTAL_TIMEOUT_S",
+    "GRAMMAR_FIELDS",
     "OpenAICompatModel",
     "OpenAIConfig",
 ]
@@ -55,6 +56,8 @@ DEFAULT_TIMEOUT_S = 60.0
 DEFAULT_CONNECT_TIMEOUT_S = 10.0
 DEFAULT_TOTAL_TIMEOUT_S = 150.0
 DEFAULT_RETRIES = 2
+#: grammar option -> the request body field that carries a GBNF grammar (None: not sent).
+GRAMMAR_FIELDS: dict[str, str | None] = {"none": None, "llama": "grammar", "vllm": "guided_grammar"}
 _CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
 
 T = TypeVar("T")
@@ -82,6 +85,10 @@ class OpenAIConfig:
     backoff_s: float = 0.5
     max_backoff_s: float = 30.0
     context_size: int | None = None
+    #: How to send a request's GBNF grammar: "llama" (llama.cpp's server: the ``grammar``
+    #: body field), "vllm" (vLLM's ``guided_grammar``), or "none": drop it and mark every
+    #: sample with ``Fallback.NO_GRAMMAR`` (the OpenAI API itself takes no grammar).
+    grammar: str = "none"
     #: Let ``info()`` send a one-token, two-sample request to find out whether the server
     #: does n > 1 and log-probabilities. Off by default: on a paid API that call is billed.
     probe: bool = False
@@ -98,6 +105,9 @@ class OpenAIConfig:
                 raise ConfigError(f"{name} must be a positive number of seconds, not {value}")
         if self.max_retries < 0:
             raise ConfigError(f"retries must be >= 0, not {self.max_retries}")
+        if self.grammar not in GRAMMAR_FIELDS:
+            known = ", ".join(GRAMMAR_FIELDS)
+            raise LLMConfigError(f"grammar must be one of {known}, not {self.grammar!r}")
 
     @property
     def url(self) -> str:
@@ -125,7 +135,11 @@ class OpenAICompatModel:
         # What the server turned out to support: None until a reply or an error tells.
         self._native_n: bool | None = None
         self._logprobs: bool | None = None
-        self._identity = ModelIdentity("openai", config.model, (("base_url", config.url),))
+        fingerprint: tuple[tuple[str, str], ...] = (("base_url", config.url),)
+        if config.grammar != "none":
+            # Constrained and dropped-grammar samples must not answer for each other.
+            fingerprint += (("grammar", config.grammar),)
+        self._identity = ModelIdentity("openai", config.model, fingerprint)
 
     @property
     def identity(self) -> ModelIdentity:
@@ -203,6 +217,8 @@ class OpenAICompatModel:
         if request.n > 1 and self._native_n is False:
             # Marked on every sample, so a completion rebuilt from the cache says so too.
             samples = [_with_fallback(s, Fallback.N_SEPARATE_REQUESTS) for s in samples]
+        if request.grammar is not None and GRAMMAR_FIELDS[self._config.grammar] is None:
+            samples = [_with_fallback(s, Fallback.NO_GRAMMAR) for s in samples]
         frozen = tuple(samples)
         usage = Usage(prompt_tokens, completion_tokens, self._clock() - start)
         return Completion(frozen, usage, self._config.model, merge_fallbacks(frozen))
@@ -225,6 +241,9 @@ class OpenAICompatModel:
             kwargs["seed"] = seed
         if request.stop:
             kwargs["stop"] = list(request.stop)
+        field = GRAMMAR_FIELDS[self._config.grammar]
+        if request.grammar is not None and field is not None:
+            kwargs["extra_body"] = {field: request.grammar}  # not an OpenAI parameter
         if request.is_chat:
             kwargs["messages"] = [m.to_openai() for m in request.messages]
             if logprobs:

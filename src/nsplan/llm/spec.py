@@ -13,7 +13,9 @@ Grammar: ``BACKEND[:TARGET][?KEY=VALUE&KEY=VALUE...]``, for example::
 150), ``retries`` (default 2): a server that accepts and never answers fails within 150 s;
 ``context`` (context size, when the server does not list it); ``api_key_env`` (the variable
 holding the key, default OPENAI_API_KEY); ``probe=1`` (let ``llm info`` send a one-token
-request to test n and log-probabilities; off because it is billed).
+request to test n and log-probabilities; off because it is billed); ``grammar=llama`` or
+``grammar=vllm`` (send a request's GBNF grammar as llama.cpp's ``grammar`` or vLLM's
+``guided_grammar`` field; by default it is dropped and samples say ``no_grammar``).
     hf:/models/SmolLM2-360M-Instruct?device=cuda&dtype=bfloat16
 
 The default spec comes from the environment variable ``NSPLAN_LLM``, else ``embedded``.
@@ -213,6 +215,7 @@ def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
             max_retries=spec.get_int("retries", oa.DEFAULT_RETRIES),
             context_size=context if context > 0 else None,
             probe=spec.get_bool("probe", False),
+            grammar=spec.get("grammar") or "none",
         )
     )
 
@@ -258,6 +261,7 @@ _OPTIONS: dict[str, frozenset[str]] = {
             "context",
             "api_key_env",
             "probe",
+            "grammar",
         }
     ),
     "hf": frozenset({"device", "dtype"}),
