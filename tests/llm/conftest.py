@@ -61,3 +61,8 @@ def sleeps() -> list[float]:
 def tmp_cache(tmp_path: os.PathLike[str]) -> str:
     """A fresh cache file path."""
     return os.path.join(str(tmp_path), "cache", "llm.sqlite3")
+
+
+from llm_server import LlamaServer, llama_server  # noqa: E402, F401 - the shared fixture
+
+__all__ = ["LlamaServer", "llama_server"]
