@@ -10,10 +10,10 @@ session. Use it from any test module::
     def test_something(llama_server: LlamaServer) -> None:
         model = make_model(llama_server.spec)  # openai:smollm2?base_url=...&grammar=llama
 
-The server runs one slot: llama.cpp gives every choice of a request with ``n > 1`` the same
-seed (identical samples), and one slot makes it refuse ``n > 1``, so the ``openai:`` backend
-sends one seeded request per sample (``Fallback.N_SEPARATE_REQUESTS``), as it does against
-a real llama-server started with ``--parallel 1``.
+The server runs one slot, so it refuses ``n > 1`` and the ``openai:`` backend sends one
+request per sample, each with its own seed (``Fallback.N_SEPARATE_REQUESTS``): sample ``i``
+is then reproducible and independent of ``n``, and no batching reorders floating-point sums.
+A llama-server with several slots accepts ``n`` natively (one seed for the whole batch).
 
 The child also exits when its stdin closes, so a test run killed with SIGKILL leaves no
 server behind. Run this file directly to start a server by hand:
