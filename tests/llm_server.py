@@ -68,9 +68,13 @@ class LlamaServer:
 
 
 def start_llama_server(
-    model_path: Path, *, n_ctx: int = N_CTX, threads: int = 2
+    model_path: Path, *, n_ctx: int = N_CTX, threads: int = 1
 ) -> tuple[subprocess.Popen[str], LlamaServer]:
-    """Start the server process and wait until it is healthy; the caller stops it."""
+    """Start the server process and wait until it is healthy; the caller stops it.
+
+    One thread by default: on a shared 2-core machine llama.cpp's two threads wait on each
+    other and generate 10 to 30 times slower than one.
+    """
     # stderr to a file, not a pipe: nobody reads a pipe while the server runs, and a full
     # pipe would block llama.cpp's logging thread.
     log = tempfile.TemporaryFile(mode="w+")
@@ -183,4 +187,4 @@ def _serve(model_path: str, n_ctx: int, threads: int) -> None:
 
 if __name__ == "__main__":
     _serve(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else N_CTX,
-           int(sys.argv[3]) if len(sys.argv) > 3 else 2)  # fmt: skip
+           int(sys.argv[3]) if len(sys.argv) > 3 else 1)  # fmt: skip

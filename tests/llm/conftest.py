@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterator
 import pytest
 
 from llm.llm_stub import Behaviour, StubServer
+from llm.tiny_hf import HAVE_HF, TinyLM, build_tiny_lm
 from nsplan.llm.embedded import EmbeddedConfig, EmbeddedModel, find_embedded_model
 
 _PROXY_VARS = ("http_proxy", "https_proxy", "all_proxy", "HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY")
@@ -28,8 +29,13 @@ def offline_environment() -> Iterator[None]:
 
 @pytest.fixture(scope="session")
 def embedded_model() -> Iterator[EmbeddedModel]:
-    """The embedded SmolLM2 model, loaded once for the whole session."""
-    model = EmbeddedModel(EmbeddedConfig(find_embedded_model(), n_ctx=2048, backend="embedded"))
+    """The embedded SmolLM2 model, loaded once for the whole session.
+
+    One thread: on a shared 2-core machine llama.cpp's two threads wait on each other and
+    generate 10 to 30 times slower than one (measured: 3 s against 24-100 s for 48 tokens).
+    """
+    config = EmbeddedConfig(find_embedded_model(), n_ctx=2048, n_threads=1, backend="embedded")
+    model = EmbeddedModel(config)
     model.http_address  # noqa: B018 - load now, so the first test does not pay for it
     yield model
     model.close()
@@ -61,6 +67,22 @@ def sleeps() -> list[float]:
 def tmp_cache(tmp_path: os.PathLike[str]) -> str:
     """A fresh cache file path."""
     return os.path.join(str(tmp_path), "cache", "llm.sqlite3")
+
+
+@pytest.fixture(scope="session")
+def tiny_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
+    """A byte-level BPE tokenizer, a chat template and a tiny random Llama, in a folder."""
+    if not HAVE_HF:
+        pytest.skip("needs torch, transformers and tokenizers (pip install 'nsplan[hf]')")
+    return build_tiny_lm(tmp_path_factory.mktemp("tiny-llama"), sentencepiece=False)
+
+
+@pytest.fixture(scope="session")
+def tiny_sp_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
+    """The same with a SentencePiece-style (Metaspace) tokenizer."""
+    if not HAVE_HF:
+        pytest.skip("needs torch, transformers and tokenizers (pip install 'nsplan[hf]')")
+    return build_tiny_lm(tmp_path_factory.mktemp("tiny-sp-llama"), sentencepiece=True)
 
 
 from llm_server import LlamaServer, llama_server  # noqa: E402, F401 - the shared fixture

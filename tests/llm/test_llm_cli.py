@@ -28,7 +28,9 @@ def test_complete_twice_second_from_cache_without_loading(
     tmp_cache: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The second identical `llm complete` is answered from the cache and never loads the model."""
+    # One llama.cpp thread: two wait on each other on a busy 2-core machine (see conftest).
     argv = ["llm", "complete", "--raw", "The capital of France is", "--temperature", "0"]
+    argv += ["--llm", "embedded?threads=1"]
     argv += ["--max-tokens", "6", "--cache", tmp_cache]
     code, out, err = _run(*argv)
     assert code == 0, err
@@ -44,7 +46,10 @@ def test_complete_twice_second_from_cache_without_loading(
     assert again.split("usage:")[0].replace(", from cache", "") == out.split("usage:")[0]
     code, _, _ = _run(*argv, "--cache-mode", "replay")
     assert code == 0
-    code, _, err = _run("llm", "complete", "unseen", "--cache", tmp_cache, "--cache-mode", "replay")
+    code, _, err = _run(
+        "llm", "complete", "unseen", "--cache", tmp_cache, "--cache-mode", "replay",
+        "--llm", "embedded?threads=1",
+    )  # fmt: skip
     assert code == 3 and "replay-only" in err
 
 
@@ -53,13 +58,13 @@ def test_complete_json_and_info_json(tmp_cache: str) -> None:
     """--json prints the completion and the model description as JSON."""
     code, out, err = _run(
         "llm", "complete", "Say hi.", "-n", "2", "--max-tokens", "4", "--seed", "3",
-        "--cache", tmp_cache, "--json",
+        "--cache", tmp_cache, "--json", "--llm", "embedded?threads=1",
     )  # fmt: skip
     assert code == 0, err
     data = json.loads(out)
     assert len(data["samples"]) == 2 and data["fallbacks"] == []
     assert all(len(s["tokens"]) >= 1 for s in data["samples"])
-    code, out, err = _run("llm", "info", "--json")
+    code, out, err = _run("llm", "info", "--json", "--llm", "embedded?threads=1")
     assert code == 0, err
     info = json.loads(out)
     assert info["backend"] == "embedded" and info["supports_logprobs"] is True

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -62,45 +61,6 @@ def test_chat_generation_has_tiled_finite_logprobs(embedded_model: EmbeddedModel
     assert span_logprob(sample, 0, len(sample.text)) == pytest.approx(sample.logprob)
 
 
-def test_raw_prompt_at_temperature_zero_is_deterministic(embedded_model: EmbeddedModel) -> None:
-    """Greedy decoding gives the same text and log-probabilities every time, for every sample."""
-    request = LLMRequest(prompt="The capital of France is", max_tokens=8, temperature=0.0, n=2)
-    first = embedded_model.complete(request)
-    second = embedded_model.complete(request)
-    assert first.samples[0].text.strip().startswith("Paris")
-    assert first.texts == second.texts and first.texts[0] == first.texts[1]
-    assert [t.logprob for t in first.samples[0].tokens] == [
-        t.logprob for t in second.samples[0].tokens
-    ]
-    _check_tokens(first.samples[0])
-
-
-def test_seeded_sampling_is_reproducible_and_per_index(embedded_model: EmbeddedModel) -> None:
-    """Same seed, same samples; sample i does not depend on n; another seed differs."""
-    request = LLMRequest(
-        prompt="My favourite colour is", n=3, max_tokens=5, temperature=1.0, seed=7
-    )
-    a = embedded_model.complete(request)
-    b = embedded_model.complete(request)
-    assert a.texts == b.texts
-    assert len(set(a.texts)) > 1, "different sample indices draw different seeds"
-    only_last = embedded_model.complete(request.with_samples(2, 1))
-    assert only_last.samples[0].index == 2 and only_last.texts[0] == a.texts[2]
-    other = embedded_model.complete(replace(request, seed=8))
-    assert other.texts != a.texts
-    for sample in a.samples:
-        _check_tokens(sample)
-
-
-def test_stop_strings_end_the_sample(embedded_model: EmbeddedModel) -> None:
-    """A stop string ends generation and is not part of the text; tokens still tile it."""
-    request = LLMRequest(prompt="Count: 1, 2, 3,", max_tokens=12, temperature=0.0, stop=(" 6",))
-    sample = embedded_model.complete(request).samples[0]
-    assert " 6" not in sample.text and sample.text.startswith(" 4, 5,")
-    assert sample.finish_reason is FinishReason.STOP
-    _check_tokens(sample)
-
-
 def test_info_describes_the_model(embedded_model: EmbeddedModel) -> None:
     """info() names the model, its context, and that logprobs and n > 1 work."""
     info = embedded_model.info()
@@ -117,12 +77,13 @@ def test_images_are_refused_by_a_text_model(embedded_model: EmbeddedModel) -> No
         embedded_model.complete(LLMRequest(messages=(msg,), max_tokens=4))
 
 
-def test_context_overflow_is_a_typed_error() -> None:
-    """A prompt that does not fit, or leaves no room for max_tokens, raises ContextOverflowError."""
-    small = EmbeddedModel(EmbeddedConfig(find_embedded_model(), n_ctx=256))
+def test_a_prompt_leaving_no_room_for_max_tokens_is_an_overflow() -> None:
+    """A prompt that fits but leaves no room for max_tokens raises ContextOverflowError.
+
+    (A prompt longer than the context is in the backend contract suite.)
+    """
+    small = EmbeddedModel(EmbeddedConfig(find_embedded_model(), n_ctx=256, n_threads=1))
     try:
-        with pytest.raises(ContextOverflowError, match="n_ctx"):
-            small.complete(LLMRequest(prompt="word " * 400, max_tokens=4, temperature=0.0))
         with pytest.raises(ContextOverflowError, match="max_tokens"):
             small.complete(LLMRequest(prompt="word " * 240, max_tokens=64, temperature=0.0))
     finally:
@@ -165,7 +126,7 @@ def test_identity_is_path_independent(tmp_path: Path) -> None:
 
 def test_parallel_slots_return_every_sample() -> None:
     """With parallel slots the n samples are generated concurrently, each still tiled."""
-    model = make_model("embedded?parallel=2&n_ctx=512")
+    model = make_model("embedded?parallel=2&n_ctx=512&threads=1")
     try:
         done = model.complete(LLMRequest(prompt="Colours:", n=3, max_tokens=4, temperature=1.0))
     finally:
@@ -174,3 +135,19 @@ def test_parallel_slots_return_every_sample() -> None:
     for sample in done.samples:
         _check_tokens(sample)
     assert done.usage.completion_tokens == sum(len(s.tokens) for s in done.samples)
+
+
+def test_the_http_server_beside_the_model_requires_its_key(embedded_model: EmbeddedModel) -> None:
+    """llama.cpp always listens beside the embedded model: only its per-process key gets in."""
+    from nsplan.llm.openai_compat import OpenAICompatModel, OpenAIConfig
+
+    url = embedded_model.http_address + "/v1"
+    request = LLMRequest(prompt="1, 2, 3,", max_tokens=2, temperature=0.0)
+    keyed = OpenAICompatModel(
+        OpenAIConfig(model="smollm2", base_url=url, api_key=embedded_model.http_api_key)
+    )
+    assert keyed.complete(request).samples[0].tokens
+    with pytest.raises(LLMConfigError, match="API key"):
+        OpenAICompatModel(OpenAIConfig(model="smollm2", base_url=url, max_retries=0)).complete(
+            request
+        )

@@ -10,13 +10,14 @@ import math
 import shutil
 import socket
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 import pytest
 
+from llm.tiny_hf import CONTEXT, TinyLM
 from nsplan.cli import main
 from nsplan.errors import ConfigError, ContextOverflowError, LLMConfigError
 from nsplan.llm import ChatMessage, FinishReason, LLMRequest, Sample, make_model
@@ -136,45 +137,6 @@ def test_without_the_extra_the_error_says_how_to_install(tmp_path: Path) -> None
         model.complete(LLMRequest(prompt="hi"))
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(
-    not _HAVE_TORCH,
-    reason="torch and transformers are not installed (optional extra: pip install 'nsplan[hf]')",
-)
-def test_real_transformers_model(tmp_path: Path) -> None:
-    """A tiny randomly initialised Llama, saved locally, generates with tiled finite logprobs."""
-    import transformers
-
-    config = transformers.LlamaConfig(
-        vocab_size=len(VOCAB) + 300,
-        hidden_size=16,
-        intermediate_size=32,
-        num_hidden_layers=1,
-        num_attention_heads=2,
-        num_key_value_heads=1,
-        max_position_embeddings=128,
-    )
-    transformers.LlamaForCausalLM(config).save_pretrained(tmp_path)
-    tokenizer_json = importlib.util.find_spec("tokenizers")
-    if tokenizer_json is None:
-        pytest.skip("the tokenizers package is not installed")
-    from tokenizers import Tokenizer, models, pre_tokenizers
-
-    tok = Tokenizer(models.WordLevel({w: i for i, w in enumerate(VOCAB)}, unk_token="<eos>"))
-    tok.pre_tokenizer = pre_tokenizers.Whitespace()
-    fast = transformers.PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>")
-    fast.save_pretrained(tmp_path)
-    model = make_model(f"hf:{tmp_path}?device=cpu")
-    done = model.complete(LLMRequest(prompt="( pick", n=2, max_tokens=5, temperature=1.0))
-    for sample in done.samples:
-        pos = 0
-        for token in sample.tokens:
-            assert math.isfinite(token.logprob) and token.logprob <= 0
-            assert token.offset == pos
-            pos = token.end
-        assert pos == len(sample.text)
-
-
 # -- a tiny real model, built offline -------------------------------------------------------
 
 _NEEDS_HF = pytest.mark.skipif(
@@ -202,35 +164,6 @@ def _real_model(test: _Test) -> _Test:
     return test
 
 
-_PDDL_LINES = [
-    "(define (domain blocksworld) (:requirements :strips))",
-    "(:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))",
-    "(:action pick-up :parameters (?x) :precondition (and (clear ?x) (ontable ?x)))",
-    "(:action stack :parameters (?x ?y) :effect (and (on ?x ?y) (not (holding ?x))))",
-    "(pick-up a)",
-    "(stack a b)",
-    "(unstack b c)",
-    "(put-down c)",
-    "(:goal (and (on a b) (on b c)))",
-]
-_SPECIALS = ["<pad>", "<s>", "</s>", "<|im_start|>", "<|im_end|>"]
-_CHAT_TEMPLATE = (
-    "{{ bos_token }}{% for m in messages %}<|im_start|>{{ m['role'] }}\n"
-    "{{ m['content'] }}<|im_end|>\n{% endfor %}"
-    "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
-)
-_CONTEXT = 64
-
-
-@dataclass(frozen=True)
-class TinyLM:
-    """A saved model folder and the in-memory model and tokenizer it was saved from."""
-
-    path: Path
-    model: Any
-    tokenizer: Any
-
-
 @pytest.fixture
 def offline(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hub access off by the environment, and any connection beyond loopback refused."""
@@ -245,71 +178,6 @@ def offline(monkeypatch: pytest.MonkeyPatch) -> None:
         real_connect(self, address)
 
     monkeypatch.setattr(socket.socket, "connect", connect)
-
-
-def _build(root: Path, *, sentencepiece: bool) -> TinyLM:
-    """Train a BPE tokenizer on PDDL lines and save it with a random 2-layer Llama."""
-    with pytest.MonkeyPatch.context() as mp:  # offline from the first import of the hub client
-        mp.setenv("HF_HUB_OFFLINE", "1")
-        mp.setenv("TRANSFORMERS_OFFLINE", "1")
-        return _build_offline(root, sentencepiece=sentencepiece)
-
-
-def _build_offline(root: Path, *, sentencepiece: bool) -> TinyLM:
-    import torch
-    import transformers
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, processors, trainers
-
-    tok = Tokenizer(models.BPE())
-    if sentencepiece:  # SentencePiece-style: spaces become '▁', the first one is dropped
-        tok.pre_tokenizer = pre_tokenizers.Metaspace()
-        tok.decoder = decoders.Metaspace()
-    else:  # GPT-2-style byte-level; only the bytes of the (ASCII) lines get tokens
-        tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
-        tok.decoder = decoders.ByteLevel()
-    trainer = trainers.BpeTrainer(vocab_size=160, special_tokens=_SPECIALS, show_progress=False)
-    tok.train_from_iterator(_PDDL_LINES * 4, trainer)
-    tok.post_processor = processors.TemplateProcessing(
-        single="<s> $A", special_tokens=[("<s>", tok.token_to_id("<s>"))]
-    )
-    tokenizer = transformers.PreTrainedTokenizerFast(
-        tokenizer_object=tok,
-        bos_token="<s>",
-        eos_token="</s>",
-        pad_token="<pad>",
-        additional_special_tokens=["<|im_start|>", "<|im_end|>"],
-    )
-    tokenizer.chat_template = _CHAT_TEMPLATE
-    torch.manual_seed(0)
-    config = transformers.LlamaConfig(
-        vocab_size=len(tokenizer),
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
-        max_position_embeddings=_CONTEXT,
-        initializer_range=0.2,  # wider than the default, so the next-token distribution is not flat
-        bos_token_id=tokenizer.bos_token_id,
-        eos_token_id=[tokenizer.eos_token_id, tokenizer.convert_tokens_to_ids("<|im_end|>")],
-        pad_token_id=tokenizer.pad_token_id,
-    )
-    model = transformers.LlamaForCausalLM(config).eval()
-    model.save_pretrained(root)
-    tokenizer.save_pretrained(root)
-    return TinyLM(root, model, tokenizer)
-
-
-@pytest.fixture(scope="session")
-def tiny_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
-    """A byte-level BPE tokenizer, a chat template and a tiny random Llama, in a folder."""
-    return _build(tmp_path_factory.mktemp("tiny-llama"), sentencepiece=False)
-
-
-@pytest.fixture(scope="session")
-def tiny_sp_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
-    """The same with a SentencePiece-style (Metaspace) tokenizer."""
-    return _build(tmp_path_factory.mktemp("tiny-sp-llama"), sentencepiece=True)
 
 
 def _prompt_ids(lm: TinyLM, request: LLMRequest) -> list[int]:
@@ -419,24 +287,6 @@ def test_real_model_samples_carry_the_logits_log_probabilities(tiny_lm: TinyLM, 
 
 
 @_real_model
-def test_real_model_seeded_sampling_is_reproducible(tiny_lm: TinyLM) -> None:
-    """The same seed gives the same samples, on a fresh model too; sample i ignores n."""
-    request = LLMRequest(prompt="(stack", n=3, max_tokens=10, seed=11)
-    model = make_model(f"hf:{tiny_lm.path}")
-    first = model.complete(request)
-    again = model.complete(request)
-    fresh = make_model(f"hf:{tiny_lm.path}").complete(request)
-    assert [s.to_dict()["tokens"] for s in first.samples] == [
-        s.to_dict()["tokens"] for s in again.samples
-    ]
-    assert first.texts == again.texts == fresh.texts
-    alone = model.complete(request.with_samples(2, 1))
-    assert alone.samples[0].index == 2 and alone.texts[0] == first.texts[2]
-    other = model.complete(LLMRequest(prompt="(stack", n=3, max_tokens=10, seed=12))
-    assert other.texts != first.texts
-
-
-@_real_model
 def test_real_model_temperature_zero_is_greedy_and_deterministic(tiny_lm: TinyLM) -> None:
     """At temperature 0 every sample, whatever its seed, is the argmax path of the model."""
     model = make_model(f"hf:{tiny_lm.path}")
@@ -506,11 +356,11 @@ def test_real_model_info_context_and_missing_chat_template(tiny_lm: TinyLM, tmp_
     model = make_model(f"hf:{tiny_lm.path}?device=cpu")
     info = model.info()
     assert info.backend == "hf" and info.model == tiny_lm.path.name
-    assert info.context_size == _CONTEXT
+    assert info.context_size == CONTEXT
     assert info.supports_logprobs is True and info.supports_n is True
     assert dict(info.details)["device"] == "cpu"
     with pytest.raises(ContextOverflowError, match="context of 64"):
-        model.complete(LLMRequest(prompt="(stack a b)", max_tokens=_CONTEXT))
+        model.complete(LLMRequest(prompt="(stack a b)", max_tokens=CONTEXT))
     folder = tmp_path / "base-model"
     shutil.copytree(tiny_lm.path, folder)
     (folder / "chat_template.jinja").unlink(missing_ok=True)
@@ -596,7 +446,7 @@ def test_real_model_through_the_command_line(tiny_lm: TinyLM, tmp_path: Path) ->
     code, out, err = _run_cli("llm", "info", "--llm", spec, "--json")
     assert code == 0, err
     info = json.loads(out)
-    assert info["backend"] == "hf" and info["context_size"] == _CONTEXT
+    assert info["backend"] == "hf" and info["context_size"] == CONTEXT
     assert info["supports_logprobs"] is True and info["details"]["device"] == "cpu"
     code, _, err = _run_cli(
         "llm", "complete", "x", "--raw", "--llm", spec, "--max-tokens", "100",

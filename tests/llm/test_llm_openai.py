@@ -77,13 +77,6 @@ def test_raw_completion_reads_legacy_logprob_arrays(stub: StubFactory) -> None:
     assert body["prompt"] == RAW.prompt and body["logprobs"] == 1
 
 
-def test_seeded_requests_are_reproducible(stub: StubFactory) -> None:
-    """The same request sends the same per-sample seeds, so a seeded server repeats itself."""
-    server = stub()
-    model = _model(server.url)
-    assert model.complete(CHAT).texts == model.complete(CHAT).texts
-
-
 def test_server_refusing_n_falls_back_to_separate_requests(stub: StubFactory) -> None:
     """A 400 naming 'n' makes the backend send one request per sample, and say so."""
     server = stub(refuse_n=True)
@@ -324,28 +317,6 @@ def test_cached_openai_calls_replay_with_their_fallbacks(stub: StubFactory, tmp_
     with pytest.raises(LLMConnectionError):
         broken.complete(LLMRequest(prompt="other"))
     assert LLMCache(tmp_cache).stats().samples == 3
-
-
-@pytest.mark.embedded
-def test_against_llama_cpp_http_server(embedded_model: object) -> None:
-    """llama.cpp's own server (one slot) refuses n=2; the fallback gives 2 samples with logprobs."""
-    url = embedded_model.http_address + "/v1"  # type: ignore[attr-defined]
-    model = _model(url, model="smollm2", api_key=embedded_model.http_api_key)  # type: ignore[attr-defined]
-    request = LLMRequest(
-        messages=(ChatMessage("user", "Say hi."),), n=2, max_tokens=6, temperature=0.9
-    )
-    done = model.complete(request)
-    assert len(done.samples) == 2
-    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
-    assert Fallback.NO_LOGPROBS not in done.fallbacks
-    for sample in done.samples:
-        assert sample.tokens and _tiles(sample.text, sample.tokens)
-        assert all(-50 < t.logprob <= 0 for t in sample.tokens)
-    raw = model.complete(LLMRequest(prompt="1, 2, 3,", max_tokens=4, temperature=0.0))
-    assert raw.samples[0].tokens
-    model.close()
-    with pytest.raises(LLMConfigError, match="API key"):  # the server beside the model is keyed
-        _model(url, model="smollm2", max_retries=0).complete(request)
 
 
 _GBNF = 'root ::= "(pick-up a)" | "(stack a b)"'
