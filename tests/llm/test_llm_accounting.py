@@ -25,7 +25,7 @@ def test_metered_models_book_calls_per_stage() -> None:
     total = ledger.total()
     assert (total.calls, total.samples) == (3, 7)
     assert list(ledger.stages()) == ["decomposition", "plan_sampling"]
-    record = ledger.to_dict()
+    record = ledger.to_record()
     assert record["total"]["calls"] == 3 and record["stages"]["decomposition"]["samples"] == 1
     assert ledger.stage("unused") == StageUsage()
 

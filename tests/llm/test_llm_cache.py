@@ -252,3 +252,22 @@ def test_two_processes_creating_the_file_at_once(tmp_path: Path) -> None:
     assert sum(written) == 45
     assert LLMCache(path).stats().samples == 45
     assert os.path.exists(path)
+
+
+def test_request_keys_are_stable_across_releases() -> None:
+    """Known requests keep their keys, so caches recorded earlier still answer them.
+
+    The hashes were computed before the serialisers were renamed to ``to_record``; a change
+    here orphans every recorded cache and must come with a new key version.
+    """
+    from nsplan.llm import ChatMessage
+
+    identity = ModelIdentity("llama.cpp", "m.gguf", (("size", "1"),))
+    chat = LLMRequest(messages=(ChatMessage("user", "Plan."),), temperature=0.5, stop=("\n",))
+    assert request_key(identity, chat) == (
+        "010df85f342f1787b4d50e12fa68b464e17e15fe7dd9f06e2579ae8fb2f303ad"
+    )
+    constrained = LLMRequest(prompt="(", grammar='root ::= "a"')
+    assert request_key(identity, constrained) == (
+        "0e5054749e71be7a8a1a9a9cd6ad4936894427ff19b7ab93755bb72f4a169ff4"
+    )

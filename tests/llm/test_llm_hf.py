@@ -428,7 +428,8 @@ def test_real_model_through_the_command_line(tiny_lm: TinyLM, tmp_path: Path) ->
     request = LLMRequest(messages=_CHAT, n=2, max_tokens=8, seed=4)
     direct = make_model(spec).complete(request)
     assert [s["text"] for s in data["samples"]] == list(direct.texts)
-    assert [s["tokens"] for s in data["samples"]] == [s.to_dict()["tokens"] for s in direct.samples]
+    expected = [s.to_record()["tokens"] for s in direct.samples]
+    assert [s["tokens"] for s in data["samples"]] == expected
     assert data["cached_samples"] == 0 and data["fallbacks"] == []
     code, out, err = _run_cli(*argv)
     assert code == 0, err

@@ -99,7 +99,7 @@ def test_sample_seeds_are_stable_distinct_and_small() -> None:
 
 
 def test_sample_round_trips_through_dict() -> None:
-    """Sample.to_dict / from_dict is lossless (floats included)."""
+    """Sample.to_record / from_record is lossless (floats included)."""
     sample = Sample(
         2,
         "ab",
@@ -108,15 +108,15 @@ def test_sample_round_trips_through_dict() -> None:
         Usage(3, 2, 0.25),
         (Fallback.APPROXIMATE_OFFSETS,),
     )
-    again = Sample.from_dict(sample.to_dict())
+    again = Sample.from_record(sample.to_record())
     assert again == sample
-    assert Sample.from_dict(sample.to_dict(), cached=True).cached
+    assert Sample.from_record(sample.to_record(), cached=True).cached
 
 
 def test_malformed_stored_sample_is_a_response_error() -> None:
     """A dict that is not a stored sample raises a typed error, not KeyError."""
     with pytest.raises(LLMResponseError):
-        Sample.from_dict({"index": 0, "text": "x"})
+        Sample.from_record({"index": 0, "text": "x"})
 
 
 def test_finish_reasons_map_onto_ours() -> None:

@@ -190,7 +190,7 @@ def _run_info(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     finally:
         model.close()
     if args.json:
-        print(json.dumps(info.to_dict(), indent=2), file=out)
+        print(json.dumps(info.to_record(), indent=2), file=out)
     else:
         _print_info(info, out)
     return 0
@@ -247,7 +247,7 @@ def _run_complete(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     finally:
         model.close()
     if args.json:
-        print(json.dumps(completion.to_dict(), indent=2, ensure_ascii=False), file=out)
+        print(json.dumps(completion.to_record(), indent=2, ensure_ascii=False), file=out)
     else:
         _print_completion(completion, out, tokens=not args.no_tokens)
     return 0
@@ -285,7 +285,7 @@ def _run_cache_stats(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     with LLMCache(cache_path(args), readonly=True) as cache:
         stats = cache.stats()
     if args.json:
-        print(json.dumps(stats.to_dict(), indent=2), file=out)
+        print(json.dumps(stats.to_record(), indent=2), file=out)
         return _integrity_code(stats.integrity, err)
     print(f"cache:      {stats.path}", file=out)
     print(f"samples:    {stats.samples}", file=out)

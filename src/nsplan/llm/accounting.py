@@ -62,7 +62,7 @@ class StageUsage:
             tuple(sorted(set(self.fallbacks) | set(other.fallbacks))),
         )
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form, for result records."""
         return {
             "calls": self.calls,
@@ -107,11 +107,11 @@ class UsageLedger:
             total = total + usage
         return total
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return ``{"stages": {...}, "total": {...}}`` for a result record."""
         return {
-            "stages": {name: u.to_dict() for name, u in self.stages().items()},
-            "total": self.total().to_dict(),
+            "stages": {name: u.to_record() for name, u in self.stages().items()},
+            "total": self.total().to_record(),
         }
 
     def meter(self, model: LanguageModel, stage: str) -> MeteredModel:

@@ -29,7 +29,7 @@ def canonical_json(data: object) -> str:
 
 def request_key(identity: ModelIdentity, request: LLMRequest) -> str:
     """Return the hash naming a request to a model (independent of n and first_sample)."""
-    payload = {"v": KEY_VERSION, "identity": identity.to_dict(), "request": request.cache_form()}
+    payload = {"v": KEY_VERSION, "identity": identity.to_record(), "request": request.cache_form()}
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
 
 

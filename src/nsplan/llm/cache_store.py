@@ -62,7 +62,7 @@ def _damage(text: object, digest: object) -> str | None:
     if not isinstance(text, str) or hashlib.sha256(text.encode()).hexdigest() != digest:
         return "digest mismatch"
     try:
-        Sample.from_dict(json.loads(text))
+        Sample.from_record(json.loads(text))
     except (ValueError, LLMResponseError) as exc:
         return f"not a stored sample: {exc}"
     return None
@@ -106,7 +106,7 @@ class CacheStats:
     integrity: str
     models: tuple[tuple[str, str, int], ...]  # (backend, model, samples)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
         return {
             "path": self.path,
@@ -337,7 +337,7 @@ class LLMCache:
         problem = _damage(text, digest)
         if problem is not None:
             raise self._corrupt(f"holds a damaged entry (key {key[:16]}...: {problem})")
-        return Sample.from_dict(json.loads(str(text)), cached=True)
+        return Sample.from_record(json.loads(str(text)), cached=True)
 
     def put(
         self,
@@ -355,7 +355,7 @@ class LLMCache:
         now = self._clock()
         rows = []
         for s in samples:
-            text = canonical_json(s.to_dict())
+            text = canonical_json(s.to_record())
             digest = hashlib.sha256(text.encode()).hexdigest()
             rows.append((sample_key(req_key, s.index), req_key, s.index, text, digest, now))
         if not rows:
@@ -364,7 +364,7 @@ class LLMCache:
             req_key,
             identity.backend,
             identity.model,
-            canonical_json(identity.to_dict()),
+            canonical_json(identity.to_record()),
             canonical_json(request.cache_form()),
             now,
         )

@@ -255,7 +255,7 @@ class Usage:
             self.wall_time_s + other.wall_time_s,
         )
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
         return {
             "prompt_tokens": self.prompt_tokens,
@@ -264,8 +264,8 @@ class Usage:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Usage:
-        """Rebuild from ``to_dict`` output."""
+    def from_record(cls, data: dict[str, Any]) -> Usage:
+        """Rebuild from ``to_record`` output."""
         return cls(
             int(data["prompt_tokens"]), int(data["completion_tokens"]), float(data["wall_time_s"])
         )
@@ -298,20 +298,20 @@ class Sample:
         """Return the log-probability of the whole sample (the sum over its tokens)."""
         return math.fsum(t.logprob for t in self.tokens)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a compact JSON-able form (tokens as ``[text, logprob, offset]`` triples)."""
         return {
             "index": self.index,
             "text": self.text,
             "tokens": [[t.text, t.logprob, t.offset] for t in self.tokens],
             "finish_reason": self.finish_reason.value,
-            "usage": self.usage.to_dict(),
+            "usage": self.usage.to_record(),
             "fallbacks": [f.value for f in self.fallbacks],
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], *, cached: bool = False) -> Sample:
-        """Rebuild from ``to_dict`` output; raises LLMResponseError if it is not that shape."""
+    def from_record(cls, data: dict[str, Any], *, cached: bool = False) -> Sample:
+        """Rebuild from ``to_record`` output; raises LLMResponseError if it is not that shape."""
         try:
             tokens = tuple(Token(str(t), float(lp), int(o)) for t, lp, o in data["tokens"])
             return cls(
@@ -319,7 +319,7 @@ class Sample:
                 text=str(data["text"]),
                 tokens=tokens,
                 finish_reason=FinishReason(data["finish_reason"]),
-                usage=Usage.from_dict(data["usage"]),
+                usage=Usage.from_record(data["usage"]),
                 fallbacks=tuple(Fallback(f) for f in data["fallbacks"]),
                 cached=cached,
             )
@@ -346,14 +346,14 @@ class Completion:
         """Return the sample texts, in order."""
         return tuple(s.text for s in self.samples)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
         return {
             "model": self.model,
-            "usage": self.usage.to_dict(),
+            "usage": self.usage.to_record(),
             "fallbacks": [f.value for f in self.fallbacks],
             "cached_samples": self.cached_samples,
-            "samples": [s.to_dict() | {"cached": s.cached} for s in self.samples],
+            "samples": [s.to_record() | {"cached": s.cached} for s in self.samples],
         }
 
 
@@ -375,7 +375,7 @@ class ModelIdentity:
     model: str
     fingerprint: tuple[tuple[str, str], ...] = ()
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
         return {"backend": self.backend, "model": self.model, "fingerprint": dict(self.fingerprint)}
 
@@ -392,7 +392,7 @@ class ModelInfo:
     multimodal: bool | None = False
     details: tuple[tuple[str, str], ...] = ()
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
         return {
             "backend": self.backend,
