@@ -173,3 +173,18 @@ def test_context_overflow_is_bad_input_exit_2(stub: Callable[..., StubServer]) -
     )  # fmt: skip
     assert code == 2, err
     assert "context" in err.lower() and "Traceback" not in err
+
+
+def test_complete_sends_a_grammar_file(stub: Callable[..., StubServer], tmp_path: Path) -> None:
+    """--grammar FILE reaches the server (grammar=llama); a missing file is bad input."""
+    server = stub()
+    grammar = tmp_path / "plan.gbnf"
+    grammar.write_text('root ::= "(pick-up a)"')
+    spec = f"openai:stub-model?base_url={server.url}&grammar=llama"
+    code, out, err = _run(
+        "llm", "complete", "Plan.", "--llm", spec, "--grammar", str(grammar), "--cache-mode", "off"
+    )
+    assert code == 0, err
+    assert server.seen.generation_bodies()[0]["grammar"] == 'root ::= "(pick-up a)"'
+    code, _, err = _run("llm", "complete", "x", "--grammar", str(tmp_path / "none.gbnf"))
+    assert code == 2 and "cannot read the grammar file" in err

@@ -142,6 +142,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     sampling.add_argument(
         "--stop", action="append", default=[], metavar="TEXT", help="stop string (repeatable)"
     )
+    sampling.add_argument(
+        "--grammar",
+        metavar="FILE",
+        help="a GBNF grammar file the samples must follow (embedded, gguf:, and openai: with "
+        "?grammar=llama|vllm; other backends drop it and report no_grammar)",
+    )
     complete.add_argument("--raw", action="store_true", help="send PROMPT as a raw completion")
     complete.add_argument("--system", metavar="TEXT", help="a system message before PROMPT")
     complete.add_argument(
@@ -226,6 +232,7 @@ def _request(args: argparse.Namespace) -> LLMRequest:
         "seed": args.seed,
         "max_tokens": args.max_tokens,
         "stop": tuple(args.stop),
+        "grammar": _read_grammar(args.grammar),
     }
     if args.raw:
         if args.system or args.image:
@@ -237,6 +244,15 @@ def _request(args: argparse.Namespace) -> LLMRequest:
     images = tuple(Image.from_path(p) for p in args.image)
     messages.append(ChatMessage("user", args.prompt, images))
     return LLMRequest(messages=tuple(messages), **common)
+
+
+def _read_grammar(path: str | None) -> str | None:
+    if path is None:
+        return None
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read the grammar file {path}: {exc}") from exc
 
 
 def _run_complete(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
