@@ -146,7 +146,7 @@ class LLMCache:
         if (readonly or not create) and not self._path.exists():
             raise ConfigError(
                 f"the cache file {self._path} does not exist (check the --cache path or "
-                f"${{NSPLAN_CACHE}}; record one first with --cache-mode rw)"
+                "$NSPLAN_CACHE; record one first with --cache-mode rw)"
             )
         self._conn = self._open_readonly(busy_timeout_s) if readonly else self._open(busy_timeout_s)
 
