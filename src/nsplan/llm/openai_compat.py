@@ -284,6 +284,7 @@ class OpenAICompatModel:
             backoff_s=cfg.backoff_s,
             max_backoff_s=cfg.max_backoff_s,
             timeout_s=cfg.timeout_s,
+            total_timeout_s=cfg.total_timeout_s,
         )
 
     def _timeout(self, read_s: float) -> Any:
@@ -298,10 +299,10 @@ class OpenAICompatModel:
         Each attempt gets the read timeout or what is left of the total, whichever is less;
         no attempt starts with less than a tenth of a second left.
         """
-        deadline = time.monotonic() + self._config.total_timeout_s
+        deadline = self._clock() + self._config.total_timeout_s
 
         def left() -> float:
-            return deadline - time.monotonic()
+            return deadline - self._clock()
 
         def attempt() -> T:
             return call(self._timeout(max(min(self._config.timeout_s, left()), 0.1)))

@@ -45,7 +45,7 @@ class Refused(Exception):
 class RetryPolicy:
     """How often to try, how long to pause, and what to name in the errors.
 
-    ``url``, ``model`` and ``timeout_s`` only word the messages.
+    ``url``, ``model`` and the timeouts only word the messages.
     """
 
     url: str
@@ -54,6 +54,7 @@ class RetryPolicy:
     backoff_s: float
     max_backoff_s: float
     timeout_s: float
+    total_timeout_s: float | None = None
 
 
 def with_retries(
@@ -115,10 +116,11 @@ def exhausted_error(failure: Exception, policy: RetryPolicy, attempts: int) -> E
 
     url = policy.url
     if isinstance(failure, openai.APITimeoutError):
+        total = f", at most {policy.total_timeout_s:g} s in all" if policy.total_timeout_s else ""
         return LLMConnectionError(
             f"the model server at {url} did not answer within {policy.timeout_s:g} s "
-            f"({attempts} attempts): raise the timeout (--llm 'openai:MODEL?timeout=300') "
-            "or check the server"
+            f"({attempts} attempts{total}): raise the timeouts "
+            "(--llm 'openai:MODEL?timeout=300&total_timeout=900') or check the server"
         )
     if isinstance(failure, openai.APIConnectionError):
         return LLMConnectionError(
