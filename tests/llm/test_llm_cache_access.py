@@ -179,3 +179,22 @@ def test_default_cache_location_honours_xdg_cache_home(tmp_path: Path) -> None:
     assert isinstance(model, CachedModel) and model.cache is not None
     assert model.cache.path == tmp_path / "nsplan" / "llm.sqlite3"
     model.close()
+
+
+def test_a_full_disk_is_not_called_a_damaged_cache(tmp_path: Path) -> None:
+    """A write that fails for room (SQLITE_FULL) is a CacheError that keeps the file, and the
+    file stays sound; it is never reported as corrupt with advice to delete it."""
+    from nsplan.errors import CacheCorruptError, CacheError
+
+    path = tmp_path / "llm.sqlite3"
+    _record(path, "kept")
+    cache = LLMCache(path)
+    pages = cache._conn.execute("PRAGMA page_count").fetchone()[0]
+    cache._conn.execute(f"PRAGMA max_page_count = {pages}")  # the disk is now "full"
+    model = CachedModel(CountingModel(), cache)
+    with pytest.raises(CacheError) as info:
+        model.complete(LLMRequest(prompt="big " * 5000))
+    assert not isinstance(info.value, CacheCorruptError)
+    assert "full" in str(info.value) and "delete" not in str(info.value)
+    cache.close()
+    assert LLMCache(path, readonly=True).stats().integrity == "ok"

@@ -169,6 +169,16 @@ class LLMCache:
             "--cache path"
         )
 
+    def _failed(self, what: str, exc: sqlite3.DatabaseError) -> CacheError:
+        """Name a failed read or write; advise deleting the file only if it is damaged.
+
+        A full disk, a lost permission or a lock says nothing against the file's contents.
+        """
+        text = str(exc).lower()
+        if "malformed" in text or "not a database" in text or "corrupt" in text:
+            return self._corrupt(what, exc)
+        return CacheError(f"the cache {self._path} {what}: {exc}")
+
     def _not_writable(self, exc: BaseException) -> ConfigError:
         return ConfigError(
             f"the cache {self._path} cannot be written ({exc}): read it with --cache-mode "
@@ -323,7 +333,7 @@ class LLMCache:
                     f"SELECT key, sample, digest FROM samples WHERE key IN ({marks})", wanted
                 ).fetchall()
         except sqlite3.DatabaseError as exc:
-            raise self._corrupt("cannot be read", exc) from exc
+            raise self._failed("cannot be read", exc) from exc
         found: dict[str, Sample] = {}
         for key, text, digest in rows:
             found[key] = self._verified(key, text, digest)
@@ -377,7 +387,7 @@ class LLMCache:
         except sqlite3.DatabaseError as exc:
             if _is_lock_error(exc):
                 raise CacheError(f"the cache {self._path} stayed locked: {exc}") from exc
-            raise self._corrupt("cannot be written", exc) from exc
+            raise self._failed("cannot be written", exc) from exc
         return added
 
     # -- maintenance ------------------------------------------------------------------------
@@ -416,7 +426,7 @@ class LLMCache:
                     if (problem := _json_damage(identity) or _json_damage(request)) is not None
                 ]
         except sqlite3.DatabaseError as exc:
-            raise self._corrupt("cannot be read", exc) from exc
+            raise self._failed("cannot be read", exc) from exc
         size = sum(
             p.stat().st_size
             for p in (self._path, Path(f"{self._path}-wal"), Path(f"{self._path}-shm"))
@@ -447,7 +457,7 @@ class LLMCache:
             with self._lock:
                 rows = self._conn.execute(query).fetchall()
         except sqlite3.DatabaseError as exc:
-            raise self._corrupt("cannot be read", exc) from exc
+            raise self._failed("cannot be read", exc) from exc
         for key, rkey, identity, request, index, sample, digest, created in rows:
             self._verified(key, sample, digest)
             problem = _json_damage(identity) or _json_damage(request)
@@ -479,5 +489,5 @@ class LLMCache:
                 except sqlite3.OperationalError:
                     pass
         except sqlite3.DatabaseError as exc:
-            raise self._corrupt("cannot be written", exc) from exc
+            raise self._failed("cannot be written", exc) from exc
         return int(n)
