@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from llm_server import llama_server  # noqa: F401 - one llama.cpp server for the whole session
 from support import FIXTURES
 
 

@@ -3,9 +3,10 @@
 The ``llama_server`` fixture (session scope) runs llama.cpp's HTTP server in a child process
 on 127.0.0.1 with the embedded SmolLM2 GGUF (found as ``nsplan.llm.embedded`` finds it), waits
 until ``/health`` answers, yields a ``LlamaServer`` and stops the process at the end of the
-session. Use it from any test module::
+session. tests/conftest.py imports the fixture, so any test can ask for it, and one server
+serves the whole session (started only when a test asks)::
 
-    from llm_server import llama_server  # noqa: F401  (the fixture)
+    from llm_server import LlamaServer
 
     def test_something(llama_server: LlamaServer) -> None:
         model = make_model(llama_server.spec)  # openai:smollm2?base_url=...&grammar=llama

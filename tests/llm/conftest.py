@@ -83,8 +83,3 @@ def tiny_sp_lm(tmp_path_factory: pytest.TempPathFactory) -> TinyLM:
     if not HAVE_HF:
         pytest.skip("needs torch, transformers and tokenizers (pip install 'nsplan[hf]')")
     return build_tiny_lm(tmp_path_factory.mktemp("tiny-sp-llama"), sentencepiece=True)
-
-
-from llm_server import LlamaServer, llama_server  # noqa: E402, F401 - the shared fixture
-
-__all__ = ["LlamaServer", "llama_server"]
