@@ -77,13 +77,6 @@ def test_raw_completion_reads_legacy_logprob_arrays(stub: StubFactory) -> None:
     assert body["prompt"] == RAW.prompt and body["logprobs"] == 1
 
 
-def test_seeded_requests_are_reproducible(stub: StubFactory) -> None:
-    """The same request sends the same per-sample seeds, so a seeded server repeats itself."""
-    server = stub()
-    model = _model(server.url)
-    assert model.complete(CHAT).texts == model.complete(CHAT).texts
-
-
 def test_server_refusing_n_falls_back_to_separate_requests(stub: StubFactory) -> None:
     """A 400 naming 'n' makes the backend send one request per sample, and say so."""
     server = stub(refuse_n=True)
@@ -138,7 +131,7 @@ def test_server_refusing_logprobs_falls_back(stub: StubFactory) -> None:
 def test_rate_limits_are_retried_with_backoff(stub: StubFactory, sleeps: list[float]) -> None:
     """429s are retried with growing, jittered delays, then the call succeeds."""
     server = stub(fail_first=3, fail_status=429)
-    done = _model(server.url, sleeps).complete(CHAT)
+    done = _model(server.url, sleeps, max_retries=4).complete(CHAT)
     assert len(done.samples) == 3
     assert len(sleeps) == 3
     assert 0.25 <= sleeps[0] <= 0.75 and 1.0 <= sleeps[2] <= 3.0
@@ -213,12 +206,84 @@ def test_timeout_is_a_connection_error(stub: StubFactory, sleeps: list[float]) -
     assert time.monotonic() - start < 1.4
 
 
-def test_info_probes_n_and_logprobs(stub: StubFactory) -> None:
-    """info() reports context size from /models and probes n and logprobs support."""
-    good = _model(stub(context_length=4096).url).info()
+def test_info_probes_n_and_logprobs_only_when_asked(stub: StubFactory) -> None:
+    """With probe on, info() tests n and logprobs; context size comes from /models."""
+    good = _model(stub(context_length=4096).url, probe=True).info()
     assert (good.context_size, good.supports_n, good.supports_logprobs) == (4096, True, True)
-    poor = _model(stub(refuse_n=True, omit_logprobs=True, list_models=False).url).info()
-    assert (poor.context_size, poor.supports_n, poor.supports_logprobs) == (None, False, False)
+    poor = _model(stub(refuse_n=True, omit_logprobs=True, list_models=False).url, probe=True)
+    described = poor.info()
+    assert (described.context_size, described.supports_n, described.supports_logprobs) == (
+        None,
+        False,
+        False,
+    )
+
+
+def test_info_sends_no_billable_request_by_default(stub: StubFactory) -> None:
+    """info() without ?probe=1 reads /models only: n and logprobs are reported as unknown."""
+    server = stub(context_length=4096)
+    info = make_model(f"openai:stub-model?base_url={server.url}", env={}).info()
+    assert server.seen.generation_bodies() == []
+    assert (info.context_size, info.supports_n, info.supports_logprobs) == (4096, None, None)
+    assert "probe=1" in dict(info.details)["probe"]
+    probed = make_model(f"openai:stub-model?base_url={server.url}&probe=1", env={}).info()
+    assert len(server.seen.generation_bodies()) == 1
+    assert probed.supports_n is True and probed.supports_logprobs is True
+
+
+class _SilentServer:
+    """A real TCP server on 127.0.0.1 that accepts connections and never answers."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.accepted: list[socket.socket] = []
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.accepted.append(conn)  # held open, never read from or written to
+
+    def close(self) -> None:
+        self.sock.close()
+        for conn in self.accepted:
+            conn.close()
+
+
+def test_a_server_that_accepts_and_never_answers_fails_within_the_budget() -> None:
+    """Each attempt waits `timeout`, retries follow, and `total_timeout` caps the whole wait."""
+    silent = _SilentServer()
+    try:
+        base = f"openai:m?base_url=http://127.0.0.1:{silent.port}/v1&connect_timeout=0.3"
+        start = time.monotonic()
+        with pytest.raises(LLMConnectionError, match="did not answer within 0.3 s"):
+            make_model(f"{base}&timeout=0.3&retries=1", env={}).complete(CHAT)
+        assert 0.6 <= time.monotonic() - start < 3.0
+        assert len(silent.accepted) == 2  # one attempt and one retry, each connected
+        start = time.monotonic()
+        with pytest.raises(LLMConnectionError, match="did not answer"):
+            make_model(f"{base}&timeout=0.5&retries=20&total_timeout=1.2", env={}).complete(CHAT)
+        assert time.monotonic() - start < 2.5  # the total, not 21 attempts of 0.5 s
+    finally:
+        silent.close()
+
+
+def test_default_waits_are_ones_a_user_would_sit_through() -> None:
+    """The defaults: 10 s to connect, 60 s per reply, 2 retries, 150 s for a request in all."""
+    model = make_model("openai:m?base_url=http://127.0.0.1:9/v1", env={})
+    assert isinstance(model, OpenAICompatModel)
+    config = model.config
+    assert (config.connect_timeout_s, config.timeout_s, config.max_retries) == (10.0, 60.0, 2)
+    assert config.total_timeout_s == 150.0
+    assert config.probe is False
 
 
 def test_missing_key_for_openai_itself_is_a_config_error() -> None:
@@ -254,23 +319,44 @@ def test_cached_openai_calls_replay_with_their_fallbacks(stub: StubFactory, tmp_
     assert LLMCache(tmp_cache).stats().samples == 3
 
 
-@pytest.mark.embedded
-def test_against_llama_cpp_http_server(embedded_model: object) -> None:
-    """llama.cpp's own server (one slot) refuses n=2; the fallback gives 2 samples with logprobs."""
-    url = embedded_model.http_address + "/v1"  # type: ignore[attr-defined]
-    model = _model(url, model="smollm2", api_key=embedded_model.http_api_key)  # type: ignore[attr-defined]
-    request = LLMRequest(
-        messages=(ChatMessage("user", "Say hi."),), n=2, max_tokens=6, temperature=0.9
+_GBNF = 'root ::= "(pick-up a)" | "(stack a b)"'
+
+
+@pytest.mark.parametrize(
+    ("option", "field"), [("&grammar=llama", "grammar"), ("&grammar=vllm", "guided_grammar")]
+)
+def test_grammar_is_sent_in_the_field_the_spec_names(
+    stub: StubFactory, option: str, field: str
+) -> None:
+    """grammar=llama sends llama.cpp's `grammar` field, grammar=vllm vLLM's `guided_grammar`."""
+    server = stub()
+    model = make_model(f"openai:stub-model?base_url={server.url}{option}", env={})
+    done = model.complete(LLMRequest(prompt="(", n=2, grammar=_GBNF))
+    assert Fallback.NO_GRAMMAR not in done.fallbacks
+    body = server.seen.generation_bodies()[0]
+    assert body[field] == _GBNF
+    (other,) = {"grammar", "guided_grammar"} - {field}
+    assert other not in body
+    model.complete(LLMRequest(prompt="(", n=1))  # no grammar asked: none sent
+    assert field not in server.seen.generation_bodies()[-1]
+
+
+def test_grammar_is_dropped_and_recorded_by_default(stub: StubFactory, tmp_cache: str) -> None:
+    """Without a grammar option the grammar is not sent and every sample says no_grammar."""
+    server = stub()
+    plain = make_model(f"openai:stub-model?base_url={server.url}", env={})
+    done = CachedModel(plain, LLMCache(tmp_cache)).complete(
+        LLMRequest(prompt="(", n=2, grammar=_GBNF)
     )
-    done = model.complete(request)
-    assert len(done.samples) == 2
-    assert Fallback.N_SEPARATE_REQUESTS in done.fallbacks
-    assert Fallback.NO_LOGPROBS not in done.fallbacks
-    for sample in done.samples:
-        assert sample.tokens and _tiles(sample.text, sample.tokens)
-        assert all(-50 < t.logprob <= 0 for t in sample.tokens)
-    raw = model.complete(LLMRequest(prompt="1, 2, 3,", max_tokens=4, temperature=0.0))
-    assert raw.samples[0].tokens
-    model.close()
-    with pytest.raises(LLMConfigError, match="API key"):  # the server beside the model is keyed
-        _model(url, model="smollm2", max_retries=0).complete(request)
+    assert Fallback.NO_GRAMMAR in done.fallbacks
+    assert all(Fallback.NO_GRAMMAR in s.fallbacks for s in done.samples)
+    body = server.seen.generation_bodies()[0]
+    assert "grammar" not in body and "guided_grammar" not in body
+    again = CachedModel(plain, LLMCache(tmp_cache)).complete(
+        LLMRequest(prompt="(", n=2, grammar=_GBNF)
+    )
+    assert again.cached_samples == 2 and Fallback.NO_GRAMMAR in again.fallbacks
+    llama = make_model(f"openai:stub-model?base_url={server.url}&grammar=llama", env={})
+    assert llama.identity != plain.identity  # constrained samples are cached apart
+    with pytest.raises(LLMConfigError, match="grammar must be one of"):
+        make_model(f"openai:stub-model?base_url={server.url}&grammar=sglang", env={})

@@ -5,16 +5,14 @@ but not all of it: some refuse or ignore ``n > 1``, some never return log-probab
 backend detects both (from the server's error or from what the reply lacks), falls back to one
 request per sample and to samples without tokens, remembers that for later calls, and records
 it in ``Completion.fallbacks`` so that results say how their weights were obtained.
-
-Retries are ours, not the SDK's (its ``max_retries`` is set to 0), so that the clock, the sleep
-and the jitter are injected and tests run without waiting.
+Retries and the mapping of HTTP errors live in ``openai_errors``.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import random
-import re
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -23,12 +21,11 @@ from typing import Any, TypeVar
 
 from nsplan.errors import (
     ConfigError,
-    ContextOverflowError,
     LLMConfigError,
-    LLMConnectionError,
     LLMResponseError,
 )
 from nsplan.llm._reply import build_sample, reply_choices, reply_usage
+from nsplan.llm.openai_errors import Refused, RetryPolicy, with_retries
 from nsplan.llm.types import (
     ChatMessage,
     Completion,
@@ -42,18 +39,25 @@ from nsplan.llm.types import (
     sample_seed,
 )
 
-__all__ = ["DEFAULT_OPENAI_BASE_URL", "OpenAICompatModel", "OpenAIConfig"]
+__all__ = [
+    "DEFAULT_CONNECT_TIMEOUT_S",
+    "DEFAULT_OPENAI_BASE_URL",
+    "DEFAULT_RETRIES",
+    "DEFAULT_TIMEOUT_S",
+    "DEFAULT_TOTAL_TIMEOUT_S",
+    "GRAMMAR_FIELDS",
+    "OpenAICompatModel",
+    "OpenAIConfig",
+]
 
 DEFAULT_OPENAI_BASE_URL = "https://api.openai.com/v1"
-# Servers word these refusals differently; these patterns cover OpenAI, vLLM, llama.cpp,
-# SGLang and LiteLLM messages seen in practice.
-_OVERFLOW = re.compile(
-    r"context[ _](length|window|size)|maximum context|exceeds? the (available )?context|"
-    r"too many tokens|prompt is too long|exceed_context",
-    re.IGNORECASE,
-)
-_MENTIONS_N = re.compile(r"(?<![\w.-])['\"`]?n['\"`]?(?![\w-])")
-_MENTIONS_LOGPROBS = re.compile(r"logprob", re.IGNORECASE)
+#: Seconds to wait for a reply, to connect, and for one request with all its retries.
+DEFAULT_TIMEOUT_S = 60.0
+DEFAULT_CONNECT_TIMEOUT_S = 10.0
+DEFAULT_TOTAL_TIMEOUT_S = 150.0
+DEFAULT_RETRIES = 2
+#: grammar option -> the request body field that carries a GBNF grammar (None: not sent).
+GRAMMAR_FIELDS: dict[str, str | None] = {"none": None, "llama": "grammar", "vllm": "guided_grammar"}
 _CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
 
 T = TypeVar("T")
@@ -61,38 +65,54 @@ T = TypeVar("T")
 
 @dataclass(frozen=True, slots=True)
 class OpenAIConfig:
-    """Where the server is, how long to wait, and how often to retry."""
+    """Where the server is, how long to wait, and how often to retry.
+
+    The defaults bound what a user waits for a server that accepts the connection and never
+    answers: each attempt waits at most ``timeout_s`` (60 s) for the reply, at most
+    ``max_retries`` (2) retries follow, and one request with its retries never takes longer
+    than ``total_timeout_s`` (150 s). A server that is not there at all fails within
+    ``connect_timeout_s`` (10 s) per attempt. Raise ``timeout`` for a slow model on a CPU
+    server (``--llm 'openai:MODEL?timeout=300&total_timeout=900'``).
+    """
 
     model: str
     base_url: str | None = None
     api_key: str | None = None
-    timeout_s: float = 60.0
-    max_retries: int = 4
+    timeout_s: float = DEFAULT_TIMEOUT_S
+    connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
+    total_timeout_s: float = DEFAULT_TOTAL_TIMEOUT_S
+    max_retries: int = DEFAULT_RETRIES
     backoff_s: float = 0.5
     max_backoff_s: float = 30.0
     context_size: int | None = None
+    #: How to send a request's GBNF grammar: "llama" (llama.cpp's server: the ``grammar``
+    #: body field), "vllm" (vLLM's ``guided_grammar``), or "none": drop it and mark every
+    #: sample with ``Fallback.NO_GRAMMAR`` (the OpenAI API itself takes no grammar).
+    grammar: str = "none"
+    #: Let ``info()`` send a one-token, two-sample request to find out whether the server
+    #: does n > 1 and log-probabilities. Off by default: on a paid API that call is billed.
+    probe: bool = False
 
     def __post_init__(self) -> None:
         if not self.model:
             raise LLMConfigError("openai backend needs a model name: --llm openai:MODEL")
-        if self.timeout_s <= 0:
-            raise ConfigError(f"timeout must be positive, not {self.timeout_s}")
+        for name, value in (
+            ("timeout", self.timeout_s),
+            ("connect_timeout", self.connect_timeout_s),
+            ("total_timeout", self.total_timeout_s),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a positive number of seconds, not {value}")
         if self.max_retries < 0:
             raise ConfigError(f"retries must be >= 0, not {self.max_retries}")
+        if self.grammar not in GRAMMAR_FIELDS:
+            known = ", ".join(GRAMMAR_FIELDS)
+            raise LLMConfigError(f"grammar must be one of {known}, not {self.grammar!r}")
 
     @property
     def url(self) -> str:
         """Return the base URL in use (OpenAI's when none is given)."""
         return (self.base_url or DEFAULT_OPENAI_BASE_URL).rstrip("/")
-
-
-class _Refused(Exception):
-    """The server refused a request because of a parameter we can do without."""
-
-    def __init__(self, param: str, error: Exception) -> None:
-        super().__init__(param)
-        self.param = param
-        self.error = error  # the typed error to raise if there is nothing to fall back from
 
 
 class OpenAICompatModel:
@@ -115,7 +135,11 @@ class OpenAICompatModel:
         # What the server turned out to support: None until a reply or an error tells.
         self._native_n: bool | None = None
         self._logprobs: bool | None = None
-        self._identity = ModelIdentity("openai", config.model, (("base_url", config.url),))
+        fingerprint: tuple[tuple[str, str], ...] = (("base_url", config.url),)
+        if config.grammar != "none":
+            # Constrained and dropped-grammar samples must not answer for each other.
+            fingerprint += (("grammar", config.grammar),)
+        self._identity = ModelIdentity("openai", config.model, fingerprint)
 
     @property
     def identity(self) -> ModelIdentity:
@@ -143,7 +167,7 @@ class OpenAICompatModel:
                 self._client = openai.OpenAI(
                     api_key=key,
                     base_url=self._config.url,
-                    timeout=self._config.timeout_s,
+                    timeout=self._timeout(self._config.timeout_s),
                     max_retries=0,
                 )
             return self._client
@@ -168,7 +192,7 @@ class OpenAICompatModel:
             batch = len(pending) if self._native_n is not False else 1
             try:
                 reply, elapsed = self._generate(request, batch, pending[0], want_logprobs)
-            except _Refused as refused:
+            except Refused as refused:
                 if refused.param == "n" and batch > 1:
                     self._native_n = False
                     continue
@@ -193,6 +217,8 @@ class OpenAICompatModel:
         if request.n > 1 and self._native_n is False:
             # Marked on every sample, so a completion rebuilt from the cache says so too.
             samples = [_with_fallback(s, Fallback.N_SEPARATE_REQUESTS) for s in samples]
+        if request.grammar is not None and GRAMMAR_FIELDS[self._config.grammar] is None:
+            samples = [_with_fallback(s, Fallback.NO_GRAMMAR) for s in samples]
         frozen = tuple(samples)
         usage = Usage(prompt_tokens, completion_tokens, self._clock() - start)
         return Completion(frozen, usage, self._config.model, merge_fallbacks(frozen))
@@ -215,6 +241,9 @@ class OpenAICompatModel:
             kwargs["seed"] = seed
         if request.stop:
             kwargs["stop"] = list(request.stop)
+        field = GRAMMAR_FIELDS[self._config.grammar]
+        if request.grammar is not None and field is not None:
+            kwargs["extra_body"] = {field: request.grammar}  # not an OpenAI parameter
         if request.is_chat:
             kwargs["messages"] = [m.to_openai() for m in request.messages]
             if logprobs:
@@ -227,7 +256,7 @@ class OpenAICompatModel:
                 kwargs["logprobs"] = 1
             create = client.completions.with_raw_response.create
         start = self._clock()
-        raw = self._with_retries(lambda: create(**kwargs), refusable=True)
+        raw = self._with_retries(lambda timeout: create(**kwargs, timeout=timeout), refusable=True)
         elapsed = self._clock() - start
         return self._json(raw), elapsed
 
@@ -246,99 +275,57 @@ class OpenAICompatModel:
             )
         return data
 
-    def _with_retries(self, call: Callable[[], T], *, refusable: bool = False) -> T:
-        """Run ``call``, retrying timeouts, connection errors, 408/409/429 and 5xx with backoff."""
-        import openai
-
-        attempts = self._config.max_retries + 1
-        for attempt in range(attempts):
-            try:
-                return call()
-            except (openai.APIConnectionError, openai.RateLimitError) as exc:
-                failure: Exception = exc
-            except openai.APIStatusError as exc:
-                if exc.status_code in (408, 409) or exc.status_code >= 500:
-                    failure = exc
-                else:
-                    raise self._status_error(exc, refusable) from exc
-            if attempt + 1 < attempts:
-                self._sleep(self._delay(attempt, failure))
-        raise self._exhausted(failure, attempts) from failure
-        # (the loop always returns or raises)
-
-    def _delay(self, attempt: int, failure: Exception) -> float:
-        """Wait as the server asks (Retry-After), else exponentially with jitter."""
-        response = getattr(failure, "response", None)
-        headers = getattr(response, "headers", None) or {}
-        for name, scale in (("retry-after-ms", 0.001), ("retry-after", 1.0)):
-            value = headers.get(name) if hasattr(headers, "get") else None
-            if value is not None:
-                try:
-                    return min(max(float(value) * scale, 0.0), self._config.max_backoff_s)
-                except ValueError:
-                    pass
-        base = self._config.backoff_s * float(1 << attempt)
-        return min(base * (0.5 + self._rng.random()), self._config.max_backoff_s)
-
-    def _exhausted(self, failure: Exception, attempts: int) -> Exception:
-        import openai
-
-        url = self._config.url
-        if isinstance(failure, openai.APITimeoutError):
-            return LLMConnectionError(
-                f"the model server at {url} did not answer within {self._config.timeout_s:g} s "
-                f"({attempts} attempts): raise the timeout (--llm 'openai:MODEL?timeout=120') "
-                "or check the server"
-            )
-        if isinstance(failure, openai.APIConnectionError):
-            return LLMConnectionError(
-                f"cannot reach the model server at {url} ({attempts} attempts: {failure}): start "
-                "it, or fix --llm-base-url / OPENAI_BASE_URL"
-            )
-        status = getattr(failure, "status_code", "?")
-        return LLMConnectionError(
-            f"the model server at {url} kept answering HTTP {status} ({attempts} attempts): "
-            f"{_server_message(failure)}"
+    def _policy(self) -> RetryPolicy:
+        cfg = self._config
+        return RetryPolicy(
+            url=cfg.url,
+            model=cfg.model,
+            attempts=cfg.max_retries + 1,
+            backoff_s=cfg.backoff_s,
+            max_backoff_s=cfg.max_backoff_s,
+            timeout_s=cfg.timeout_s,
+            total_timeout_s=cfg.total_timeout_s,
         )
 
-    def _status_error(self, exc: Any, refusable: bool) -> Exception:
-        """Map a non-retryable HTTP error onto a typed error (or a refusal to fall back from)."""
+    def _timeout(self, read_s: float) -> Any:
         import openai
 
-        url, model, message = self._config.url, self._config.model, _server_message(exc)
-        if isinstance(exc, openai.AuthenticationError | openai.PermissionDeniedError):
-            return LLMConfigError(
-                f"the model server at {url} refused the API key (HTTP {exc.status_code}: "
-                f"{message}): set OPENAI_API_KEY to a valid key"
-            )
-        if isinstance(exc, openai.NotFoundError):
-            return LLMConfigError(
-                f"the server at {url} does not know model {model!r} or has no such endpoint "
-                f"(HTTP 404: {message}): fix --llm openai:MODEL, or the base URL "
-                "(it often ends in /v1)"
-            )
-        if exc.status_code in (400, 413, 422):
-            if _OVERFLOW.search(message):
-                return ContextOverflowError(
-                    f"{model} at {url}: the prompt plus max_tokens exceed the model's context "
-                    f"({message}): shorten the prompt or lower --max-tokens"
-                )
-            rejected = LLMConfigError(
-                f"the server at {url} rejected the request for {model}: {message}"
-            )
-            rejected.__cause__ = exc
-            refused = _refused_param(_error_param(exc), message) if refusable else None
-            if refused is not None:
-                return _Refused(refused, rejected)
-            return rejected
-        return LLMResponseError(
-            f"the server at {url} answered HTTP {exc.status_code} for {model}: {message}"
+        connect = min(self._config.connect_timeout_s, read_s)
+        return openai.Timeout(read_s, connect=connect)
+
+    def _with_retries(self, call: Callable[[Any], T], *, refusable: bool = False) -> T:
+        """Run ``call(timeout)`` with retries, all within ``total_timeout_s``.
+
+        Each attempt gets the read timeout or what is left of the total, whichever is less;
+        no attempt starts with less than a tenth of a second left.
+        """
+        deadline = self._clock() + self._config.total_timeout_s
+
+        def left() -> float:
+            return deadline - self._clock()
+
+        def attempt() -> T:
+            return call(self._timeout(max(min(self._config.timeout_s, left()), 0.1)))
+
+        return with_retries(
+            attempt,
+            self._policy(),
+            sleep=lambda s: self._sleep(max(min(s, left() - 0.1), 0.0)),
+            rng=self._rng,
+            refusable=refusable,
+            keep_going=lambda: left() > 0.1,
         )
 
     # -- description ----------------------------------------------------------------------
 
     def info(self) -> ModelInfo:
-        """Describe the model, probing the server with a one-token request for n and logprobs."""
+        """Describe the model from the server's /models listing.
+
+        Whether the server does n > 1 and log-probabilities is known only from a generation:
+        from earlier calls of this object, or, with the ``probe`` option, from a one-token
+        two-sample request sent now. Without either it is reported as unknown (None), never
+        guessed, and nothing billable is sent.
+        """
         client = self._get_client()
         details: list[tuple[str, str]] = [("base_url", self._config.url)]
         context = self._config.context_size
@@ -351,17 +338,27 @@ class OpenAICompatModel:
             details.append(("listed_by_server", "yes"))
             if context is None:
                 context = _context_from_entry(entry)
-        probe = LLMRequest(
-            messages=(ChatMessage("user", "Say OK."),), n=2, max_tokens=1, temperature=1.0
-        )
-        self.complete(probe)
-        details.append(("n_strategy", "native n" if self._native_n else "one request per sample"))
+        if self._config.probe:
+            probe = LLMRequest(
+                messages=(ChatMessage("user", "Say OK."),), n=2, max_tokens=1, temperature=1.0
+            )
+            self.complete(probe)
+            if self._logprobs is None:  # asked for, and the reply came without them
+                self._logprobs = False
+            details.append(("probe", "sent (one request, n=2, max_tokens=1)"))
+        else:
+            details.append(
+                ("probe", "not sent: add ?probe=1 to test n and logprobs (a billable request)")
+            )
+        if self._native_n is not None:
+            strategy = "native n" if self._native_n else "one request per sample"
+            details.append(("n_strategy", strategy))
         return ModelInfo(
             backend="openai",
             model=self._config.model,
             context_size=context,
-            supports_logprobs=bool(self._logprobs),
-            supports_n=bool(self._native_n),
+            supports_logprobs=self._logprobs,
+            supports_n=self._native_n,
             multimodal=None,
             details=tuple(details),
         )
@@ -371,7 +368,9 @@ class OpenAICompatModel:
         import openai
 
         try:
-            raw = self._with_retries(lambda: client.models.with_raw_response.list())
+            raw = self._with_retries(
+                lambda timeout: client.models.with_raw_response.list(timeout=timeout)
+            )
         except LLMConfigError as exc:
             if isinstance(exc.__cause__, openai.NotFoundError):
                 return None
@@ -396,17 +395,6 @@ def _with_fallback(sample: Sample, fallback: Fallback) -> Sample:
     return replace(sample, fallbacks=tuple(f for f in Fallback if f in found))
 
 
-def _refused_param(param: str | None, message: str) -> str | None:
-    """Name the parameter a 400 blames, if it is one we can do without ("n" or "logprobs")."""
-    if param == "n":
-        return "n"
-    if (param or "").endswith("logprobs") or _MENTIONS_LOGPROBS.search(message):
-        return "logprobs"
-    if param is None and _MENTIONS_N.search(message):
-        return "n"
-    return None
-
-
 def _context_from_entry(entry: Mapping[str, Any]) -> int | None:
     for key in _CONTEXT_KEYS:
         value = entry.get(key)
@@ -416,22 +404,3 @@ def _context_from_entry(entry: Mapping[str, Any]) -> int | None:
     if isinstance(meta, Mapping) and isinstance(meta.get("n_ctx"), int):
         return int(meta["n_ctx"])
     return None
-
-
-def _error_body(exc: Any) -> Mapping[str, Any]:
-    body = getattr(exc, "body", None)
-    if isinstance(body, Mapping) and isinstance(body.get("error"), Mapping):
-        return body["error"]  # type: ignore[no-any-return]
-    return body if isinstance(body, Mapping) else {}
-
-
-def _error_param(exc: Any) -> str | None:
-    param = _error_body(exc).get("param")
-    return param if isinstance(param, str) else None
-
-
-def _server_message(exc: Any) -> str:
-    message = _error_body(exc).get("message")
-    if isinstance(message, str) and message:
-        return message
-    return str(getattr(exc, "message", exc))
