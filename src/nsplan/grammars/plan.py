@@ -1,0 +1,87 @@
+"""A GBNF grammar for plans: one ``(name arg1 ... argk)`` action per line.
+
+llama.cpp (the embedded backend, and llama.cpp's HTTP server behind ``openai:``) masks every
+token that would leave the grammar, so a small model that can barely spell an action still
+writes only actions the task has. The grammar says nothing about preconditions: those are
+checked afterwards, in the state tree, exactly as the paper's post-validity check does.
+
+Two forms:
+
+- ``ground=True``: every line is one of the task's ground actions (``task.ground_all()``, the
+  actions reachable in the delete relaxation from ``task.init``), sorted, so the text is the
+  same on every run whatever ``PYTHONHASHSEED`` is. Alternatives are grouped per action name
+  (one rule per schema) so that the grammar stays a small trie rather than one flat list.
+- ``ground=False``: every line is a schema name followed by objects of each parameter's type
+  (typed alternatives, ``either`` types as a union). Looser, but its size grows with the
+  number of objects, not with the number of ground actions.
+
+The model stops by ending its turn (llama.cpp allows end-of-generation once the grammar is
+in an accepting state, i.e. after any complete line) or by reaching ``max_lines`` lines.
+At least one line is required: an empty plan is never a useful sample.
+"""
+
+from __future__ import annotations
+
+from nsplan.errors import ConfigError
+from nsplan.model import Task
+
+__all__ = ["gbnf_literal", "plan_grammar"]
+
+
+def gbnf_literal(text: str) -> str:
+    """Quote ``text`` as a GBNF string literal (backslash, quote and newline escaped)."""
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+    return f'"{escaped}"'
+
+
+def _alternatives(texts: list[str]) -> str:
+    return " | ".join(gbnf_literal(t) for t in texts)
+
+
+def plan_grammar(task: Task, *, ground: bool = True, max_lines: int = 40) -> str:
+    """Return a GBNF grammar of plans for ``task``: 1..``max_lines`` action lines.
+
+    Raises ``ConfigError`` when ``max_lines`` is below 1 or the task has no action to write
+    (a grammar with no alternative would not parse in llama.cpp).
+    """
+    if max_lines < 1:
+        raise ConfigError(f"max_lines must be at least 1, not {max_lines}")
+    rules: list[str] = []
+    heads: list[str] = []
+    if ground:
+        by_name: dict[str, list[str]] = {}
+        for action in task.ground_all():
+            by_name.setdefault(action.name, []).append(" ".join((action.name, *action.args)))
+        for i, name in enumerate(sorted(by_name)):
+            rule = f"act{i}"
+            heads.append(rule)
+            rules.append(f"{rule} ::= {_alternatives(sorted(by_name[name]))}")
+    else:
+        type_rules: dict[tuple[str, ...], str] = {}
+        for i, name in enumerate(sorted(task.schemas)):
+            schema = task.schemas[name]
+            parts = [gbnf_literal(name)]
+            usable = True
+            for param in schema.params:
+                types = tuple(sorted(param.types))
+                rule_name = type_rules.get(types)
+                if rule_name is None:
+                    objs = sorted({o for t in types for o in task.objects_of_type.get(t, ())})
+                    if not objs:
+                        usable = False
+                        break
+                    rule_name = f"obj{len(type_rules)}"
+                    type_rules[types] = rule_name
+                    rules.append(f"{rule_name} ::= {_alternatives(objs)}")
+                parts.append(f'" " {rule_name}')
+            if usable:
+                heads.append(f"act{i}")
+                rules.append(f"act{i} ::= {' '.join(parts)}")
+    if not heads:
+        raise ConfigError(f"task {task.name!r} has no action a plan grammar could offer")
+    top = [
+        f"root ::= step{{1,{max_lines}}}",
+        'step ::= "(" action ")\\n"',
+        f"action ::= {' | '.join(heads)}",
+    ]
+    return "\n".join(top + rules) + "\n"

@@ -1,0 +1,66 @@
+"""The MCTS LLM subgoal planner of the paper (sec. IV-B): sample, coalesce, search.
+
+::
+
+    from nsplan.mcts import MCTSPlanner, PlanExample
+
+    planner = MCTSPlanner(model, examples=[PlanExample(state, goal, plan)], ns=5)
+    result = planner.solve(subtask, Budget(time_s=60))
+    result.details["pure_success"], result.stats["fallback_used"]
+
+The parts are separate so each can be tested and timed alone: ``sampling`` (prompt, plans
+and action weights), ``tree`` (the precondition-checked state tree), ``search`` (MCTS on
+the fixed tree), ``render`` (DOT/SVG/PNG pictures) and ``planner`` (the Planner).
+"""
+
+from nsplan.mcts.planner import CONSTRAIN_MODES, DEFAULT_TEMPERATURE, SAMPLING_STAGE, MCTSPlanner
+from nsplan.mcts.render import render_images, tree_dot, write_tree
+from nsplan.mcts.sampling import (
+    PROMPT_VERSION,
+    PlanExample,
+    SampledPlan,
+    SampledStep,
+    domain_summary,
+    parse_samples,
+    plan_prompt,
+)
+from nsplan.mcts.search import EXPLORATION, SearchOutcome, SearchResult, mcts_search, rollout, ucb1
+from nsplan.mcts.tree import (
+    DroppedAction,
+    DropReason,
+    StateTree,
+    TreeEdge,
+    TreeNode,
+    build_tree,
+    state_difference,
+)
+
+__all__ = [
+    "CONSTRAIN_MODES",
+    "DEFAULT_TEMPERATURE",
+    "EXPLORATION",
+    "PROMPT_VERSION",
+    "SAMPLING_STAGE",
+    "DropReason",
+    "DroppedAction",
+    "MCTSPlanner",
+    "PlanExample",
+    "SampledPlan",
+    "SampledStep",
+    "SearchOutcome",
+    "SearchResult",
+    "StateTree",
+    "TreeEdge",
+    "TreeNode",
+    "build_tree",
+    "domain_summary",
+    "mcts_search",
+    "parse_samples",
+    "plan_prompt",
+    "render_images",
+    "rollout",
+    "state_difference",
+    "tree_dot",
+    "ucb1",
+    "write_tree",
+]
