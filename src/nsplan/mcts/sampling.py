@@ -172,6 +172,8 @@ def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None
     line = raw.strip()
     if not line or line.startswith(_IGNORED):
         return None
+    if line.count("(") != line.count(")"):  # nested, unclosed or cut off: not one action
+        return line, None
     match = _GROUP.search(line)
     if match is not None:
         step = PlanStep(match.group(1).lower(), tuple(match.group(2).lower().split()))
@@ -179,7 +181,7 @@ def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None
     bare = _PREFIX.sub("", line).strip().lower().split()
     if bare and bare[0] in schemas:
         return line, PlanStep(bare[0], tuple(bare[1:]))
-    if "(" in line:  # an action that does not close: truncated or malformed
+    if "(" in line:  # parentheses around something that is no action
         return line, None
     return None
 
