@@ -8,7 +8,7 @@ log-probabilities of the tokens that spell it. Here:
   (the OpenAI-compatible backend asks for ``n``; the embedded one draws them one by one);
 - a line is parsed leniently (numbering, bullets, extra prose around one ``(...)`` group, a
   bare ``name arg ...`` line whose first word is a schema name, any case) into one step;
-- the weight of a step is ``span_logprob`` over the characters of its ``(...)`` text, so
+- the weight of a step is ``nsplan.llm.span_logprob`` over the characters of its ``(...)`` text, so
   numbering or prose on the line does not count against the action;
 - when the backend returned no log-probabilities the weights are ``frequency_logweights``
   (log of the share of samples that propose the action) and ``weights`` says "frequency".
@@ -22,7 +22,9 @@ the paper's weight means; it is not the probability of the constrained sampler.
 
 from __future__ import annotations
 
+import math
 import re
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -36,7 +38,6 @@ from nsplan.llm import (
     FinishReason,
     Sample,
     frequency_logweights,
-    span_logprob,
 )
 from nsplan.model import Atom, Literal, Plan, PlanStep, Task, atom_str
 from nsplan.model.schema import ActionSchema, AtomTemplate
@@ -186,6 +187,22 @@ def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None
     return None
 
 
+def _span_weight(sample: Sample, starts: list[int], lo: int, hi: int) -> float:
+    """Return ``span_logprob(sample, lo, hi)`` in O(log tokens + span tokens).
+
+    Tokens tile the text in order, so the covering tokens are a contiguous run found by
+    bisection; the overlap rule is ``nsplan.llm.span_tokens``'s (a test checks they agree).
+    """
+    tokens = sample.tokens
+    first = max(bisect_left(starts, lo) - 1, 0)
+    last = bisect_left(starts, hi)
+    picked = []
+    for t in tokens[first:last]:
+        if (t.offset < hi and t.end > lo) if t.text else (lo <= t.offset < hi):
+            picked.append(t.logprob)
+    return math.fsum(picked)
+
+
 def _locate(sample: Sample, line_start: int, raw: str, text: str) -> tuple[int, int]:
     offset = raw.find(text)
     start = line_start + (offset if offset >= 0 else 0)
@@ -228,11 +245,16 @@ def parse_samples(task: Task, completion: Completion) -> tuple[tuple[SampledPlan
         )
     plans = []
     for sample, rows in zip(completion.samples, parsed, strict=True):
+        starts = [t.offset for t in sample.tokens]
         steps = []
         for k, (number, text, step, lo, hi) in enumerate(rows):
             weight = 0.0
             if step is not None:
-                weight = span_logprob(sample, lo, hi) if use_logprobs else freq.get(str(step), 0.0)
+                weight = (
+                    _span_weight(sample, starts, lo, hi)
+                    if use_logprobs
+                    else freq.get(str(step), 0.0)
+                )
             last = k == len(rows) - 1
             cut = last and sample.finish_reason is FinishReason.LENGTH and not text.endswith(")")
             steps.append(SampledStep(number, text, None if cut else step, weight, cut))
