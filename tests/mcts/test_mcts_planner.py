@@ -110,6 +110,8 @@ def test_subgoal_that_already_holds_costs_no_model_call(sub: Task) -> None:
     done = sub.with_problem(goal=sub.goal[:0])
     result = _planner(model).solve(done, Budget(30))
     assert result.solved and result.plan == Plan() and model.requests == []
+    assert result.stats["samples"] == 0 and result.stats["fallback_used"] == 0
+    assert set(result.stats) == set(_planner(model).solve(sub, Budget(30)).stats)
 
 
 def test_constrain_none_sends_no_grammar_and_ledger_books_calls(sub: Task) -> None:

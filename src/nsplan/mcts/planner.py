@@ -48,6 +48,20 @@ CONSTRAIN_MODES = ("grammar", "none")
 #: The ledger stage plan-sampling calls are booked to.
 SAMPLING_STAGE = "mcts-sampling"
 _FEEDBACK_LINES = 8
+_STAT_KEYS = (
+    "samples",
+    "tree_nodes",
+    "tree_edges",
+    "dropped_actions",
+    "mcts_iterations",
+    "resample_rounds",
+    "llm_calls",
+    "prompt_tokens",
+    "completion_tokens",
+    "llm_time_s",
+    "applicable_share",
+    "fallback_used",
+)
 
 
 def _task_digest(task: Task) -> str:
@@ -141,7 +155,19 @@ class MCTSPlanner:
         start = self._clock()
         deadline = None if budget.time_s is None else start + budget.time_s
         if task.is_goal(task.init):
-            return self._result(task, start, Status.SOLVED_OPTIMAL, Plan(), {}, {}, "subgoal holds")
+            zero: dict[str, int | float] = dict.fromkeys(_STAT_KEYS, 0)
+            holds = {
+                "tree": {},
+                "rounds": [],
+                "fallback": None,
+                "pure_success": True,
+                "constrain": self._constrain,
+                "weights": None,
+                "tree_dot": None,
+            }
+            return self._result(
+                task, start, Status.SOLVED_OPTIMAL, Plan(), zero, holds, "the subgoal holds already"
+            )
         grammar = None
         if self._constrain == "grammar":
             grammar = plan_grammar(task, ground=True, max_lines=self._max_lines)
@@ -304,8 +330,6 @@ class MCTSPlanner:
         details: dict[str, Any],
         message: str,
     ) -> PlanResult:
-        if plan is not None and not details:
-            details = {"fallback": None, "pure_success": True, "tree": {}, "constrain": "none"}
         return PlanResult(
             status=status,
             plan=plan,
