@@ -130,7 +130,10 @@ def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: i
         f"{'domain':16} {'n':>2} {'constrain':9} {'applicable':>10} {'checked':>7} "
         f"{'pure':>5} {'nodes':>5} {'llm_s':>6}"
     )
+    pooled: dict[tuple[str, str], list[int]] = {}
     for domain in DOMAINS:
+        for constrain in ("grammar", "none"):
+            pooled[(domain, constrain)] = [0, 0, 0, 0]
         task, plan = generated(domain, sizes[0], seed=99)
         sub_ex, seg_ex = segment(task, plan, 0, seg_len)
         examples = [PlanExample(sub_ex.init, sub_ex.goal, seg_ex)]
@@ -148,17 +151,28 @@ def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: i
                 )
                 result = planner.solve(sub, Budget(600))
                 tree = result.details["tree"]
-                checked = tree.get("accepted_actions", 0) + tree.get("dropped", 0)
+                checked = int(result.stats["checked_actions"])
                 pure = bool(result.details["pure_success"])
+                pooled[(domain, constrain)][0] += tree.get("accepted_actions", 0)
+                pooled[(domain, constrain)][1] += checked
+                pooled[(domain, constrain)][2] += int(pure)
+                pooled[(domain, constrain)][3] += 1
                 if result.solved:
                     assert result.plan is not None and validate(sub, result.plan).valid
                 print(
-                    f"{domain:16} {n:2d} {constrain:9} {result.stats['applicable_share']:10.2f} "
+                    f"{domain:16} {n:2d} {constrain:9} "
+                    f"{result.stats['applicable_share'] if checked else float('nan'):10.2f} "
                     f"{checked:7d} {int(pure):5d} {result.stats['tree_nodes']:5d} "
                     f"{result.stats['llm_time_s']:6.1f}",
                     flush=True,
                 )
     model.close()
+    print("pooled over sizes: applicable = accepted / checked action lines; pure = solved by MCTS")
+    for (domain, constrain), (acc, chk, pure, runs) in pooled.items():
+        share = f"{acc / chk:.2f}" if chk else "-"
+        print(
+            f"  {domain:16} {constrain:8} applicable {share:>4} ({acc}/{chk})  pure {pure}/{runs}"
+        )
 
 
 def main() -> None:

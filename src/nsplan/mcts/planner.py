@@ -60,6 +60,7 @@ _STAT_KEYS = (
     "completion_tokens",
     "llm_time_s",
     "applicable_share",
+    "checked_actions",
     "fallback_used",
 )
 
@@ -235,6 +236,7 @@ class MCTSPlanner:
             mcts_iterations=iterations,
             resample_rounds=max(len(rounds) - 1, 0),
             applicable_share=tree.applicable_share if tree else 0.0,
+            checked_actions=tree.checked if tree else 0,
             fallback_used=0,
         )
         details: dict[str, Any] = {

@@ -14,10 +14,13 @@ log-probabilities of the tokens that spell it. Here:
   (log of the share of samples that propose the action) and ``weights`` says "frequency".
 
 Log-probabilities under a grammar: llama.cpp (embedded, and its HTTP server) reports the
-model's probabilities *before* the grammar mask and before temperature (measured: a token the
-grammar forces, with only one legal choice, is reported at log-probability -15.6, not 0). The
-weight therefore measures how much the unconstrained model believes the action, which is what
-the paper's weight means; it is not the probability of the constrained sampler.
+model's probabilities *before* the grammar mask and before temperature. Measured with the
+embedded SmolLM2: a ``(`` that the grammar forces (the only legal first token) is reported
+at log-probability -9.06, and the same -9.06 at temperature 0.3 and at 1.5. The weight
+therefore measures how much the unconstrained model believes the action, which is what the
+paper's weight means; it is not the probability of the constrained sampler. (Under a
+grammar a small model also spells actions in odd, short tokens, so weights are lower than
+without it; they stay comparable within one tree, which is all the rollout needs.)
 """
 
 from __future__ import annotations

@@ -117,13 +117,19 @@ class StateTree:
 
     @property
     def applicable_share(self) -> float:
-        """Share of checked action lines that entered the tree (1.0 when none were checked).
+        """Share of checked action lines that entered the tree (0.0 when none were checked).
 
         A line is *checked* when it reached its node (its sample's earlier lines all
-        entered); the steps lost after a drop were never checked and are not counted.
+        entered); the steps lost after a drop were never checked and are not counted. With
+        no checked line (the model wrote only prose) nothing applicable was proposed: 0.0,
+        and ``checked`` says that the share rests on no line at all.
         """
-        checked = self.accepted + len(self.dropped)
-        return self.accepted / checked if checked else 1.0
+        return self.accepted / self.checked if self.checked else 0.0
+
+    @property
+    def checked(self) -> int:
+        """Return how many action lines were checked (entered the tree or were dropped)."""
+        return self.accepted + len(self.dropped)
 
     def drop_counts(self) -> dict[str, int]:
         """Count the drops by reason, every reason listed (zeros included), stable order."""
@@ -139,6 +145,7 @@ class StateTree:
             "nodes": len(self.nodes),
             "edges": len(self.edges),
             "accepted_actions": self.accepted,
+            "checked_actions": self.checked,
             "dropped": len(self.dropped),
             "dropped_by_reason": self.drop_counts(),
             "lost_steps": sum(d.lost for d in self.dropped),
