@@ -157,7 +157,7 @@ class MCTSPlanner:
         deadline = None if budget.time_s is None else start + budget.time_s
         if task.is_goal(task.init):
             zero: dict[str, int | float] = dict.fromkeys(_STAT_KEYS, 0)
-            holds = {
+            holds: dict[str, Any] = {
                 "tree": {},
                 "rounds": [],
                 "fallback": None,
