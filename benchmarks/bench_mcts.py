@@ -29,7 +29,14 @@ import time
 
 from nsplan.domains import get_domain
 from nsplan.llm import Completion, FinishReason, Sample, Token, Usage, make_model
-from nsplan.mcts import MCTSPlanner, PlanExample, build_tree, mcts_search, parse_samples
+from nsplan.mcts import (
+    CONSTRAIN_MODES,
+    MCTSPlanner,
+    PlanExample,
+    build_tree,
+    mcts_search,
+    parse_samples,
+)
 from nsplan.model import Literal, Plan, Task, validate
 from nsplan.pddl import parse_task
 from nsplan.planners import Budget
@@ -119,7 +126,9 @@ def speed(repeats: int) -> None:
         )
 
 
-def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: int) -> None:
+def with_model(
+    spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: int, modes: list[str]
+) -> None:
     """Print applicable share and pure-MCTS success per domain, size and constraint."""
     model = make_model(spec)
     print(
@@ -132,7 +141,7 @@ def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: i
     )
     pooled: dict[tuple[str, str], list[int]] = {}
     for domain in DOMAINS:
-        for constrain in ("grammar", "none"):
+        for constrain in modes:
             pooled[(domain, constrain)] = [0, 0, 0, 0]
         task, plan = generated(domain, sizes[0], seed=99)
         sub_ex, seg_ex = segment(task, plan, 0, seg_len)
@@ -140,7 +149,7 @@ def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: i
         for n in sizes:
             task, plan = generated(domain, n)
             sub, _ = segment(task, plan, 0, seg_len)
-            for constrain in ("grammar", "none"):
+            for constrain in modes:
                 planner = MCTSPlanner(
                     model,
                     examples=examples,
@@ -160,7 +169,7 @@ def with_model(spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: i
                 if result.solved:
                     assert result.plan is not None and validate(sub, result.plan).valid
                 print(
-                    f"{domain:16} {n:2d} {constrain:9} "
+                    f"{domain:16} {n:2d} {constrain:13} "
                     f"{result.stats['applicable_share'] if checked else float('nan'):10.2f} "
                     f"{checked:7d} {int(pure):5d} {result.stats['tree_nodes']:5d} "
                     f"{result.stats['llm_time_s']:6.1f}",
@@ -185,10 +194,11 @@ def main() -> None:
     parser.add_argument("--ns", type=int, default=3)
     parser.add_argument("--segment", type=int, default=3)
     parser.add_argument("--max-tokens", type=int, default=64)
+    parser.add_argument("--modes", nargs="+", default=["grammar", "none"], choices=CONSTRAIN_MODES)
     args = parser.parse_args()
     speed(args.repeats)
     if not args.speed_only:
-        with_model(args.llm, args.sizes, args.ns, args.segment, args.max_tokens)
+        with_model(args.llm, args.sizes, args.ns, args.segment, args.max_tokens, args.modes)
 
 
 if __name__ == "__main__":

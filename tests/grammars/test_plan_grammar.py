@@ -45,6 +45,14 @@ def test_bad_max_lines_is_a_config_error(task: Task) -> None:
         plan_grammar(task, max_lines=0)
 
 
+def test_first_applicable_restricts_the_first_line_to_applicable_actions(task: Task) -> None:
+    """With first_applicable the first line offers exactly the actions applicable in init."""
+    text = plan_grammar(task, first_applicable=True, max_lines=4)
+    assert text.startswith('root ::= first step{0,3}\nfirst ::= "(" ("unstack b2 b1") ")\\n"')
+    with pytest.raises(ConfigError):
+        plan_grammar(task, ground=False, first_applicable=True)
+
+
 def test_gbnf_literal_escapes() -> None:
     """Quotes, backslashes and newlines are escaped."""
     assert gbnf_literal('a"b\\c\n') == '"a\\"b\\\\c\\n"'
@@ -60,9 +68,9 @@ def model() -> Iterator[EmbeddedModel]:
 
 @pytest.mark.embedded
 @pytest.mark.slow
-@pytest.mark.parametrize("ground", [True, False])
+@pytest.mark.parametrize(("ground", "first"), [(True, False), (False, False), (True, True)])
 def test_llama_cpp_accepts_the_grammar_and_follows_it(
-    task: Task, model: EmbeddedModel, ground: bool
+    task: Task, model: EmbeddedModel, ground: bool, first: bool
 ) -> None:
     """The embedded model under the grammar writes only action lines of the task.
 
@@ -74,7 +82,7 @@ def test_llama_cpp_accepts_the_grammar_and_follows_it(
         n=1,
         temperature=0.7,
         max_tokens=24,
-        grammar=plan_grammar(task, ground=ground),
+        grammar=plan_grammar(task, ground=ground, first_applicable=first),
     )
     (sample,) = model.complete(request).samples
     lines = sample.text.split("\n")
@@ -88,3 +96,5 @@ def test_llama_cpp_accepts_the_grammar_and_follows_it(
         else:
             assert line[1:].split()[0] in task.schemas
     assert min(t.logprob for t in sample.tokens) < -1.0
+    if first:
+        assert complete[0] == "(unstack b2 b1)"

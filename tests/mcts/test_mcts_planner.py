@@ -123,6 +123,15 @@ def test_constrain_none_sends_no_grammar_and_ledger_books_calls(sub: Task) -> No
     assert ledger.stage("mcts-sampling").calls == 1
 
 
+def test_grammar_first_restricts_the_first_line_to_applicable_actions(sub: Task) -> None:
+    """constrain="grammar-first" sends the grammar whose first line applies in s_i."""
+    model = ScriptedModel([[GOOD]])
+    result = _planner(model, constrain="grammar-first").solve(sub, Budget(30))
+    grammar = model.requests[0].grammar
+    assert grammar is not None and 'first ::= "(" ("unstack b2 b1")' in grammar
+    assert result.details["constrain"] == "grammar-first"
+
+
 def test_tree_dir_gets_a_dot_picture_with_the_chosen_path(sub: Task, tmp_path: Path) -> None:
     """The tree is written as DOT (and SVG/PNG when dot exists), the path highlighted."""
     model = ScriptedModel([[GOOD, BAD]])

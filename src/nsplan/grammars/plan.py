@@ -15,6 +15,12 @@ Two forms:
   (typed alternatives, ``either`` types as a union). Looser, but its size grows with the
   number of objects, not with the number of ground actions.
 
+With ``first_applicable=True`` (ground form only) the first line is further restricted to
+the actions applicable in ``task.init``: a static grammar cannot follow the state past the
+first step, but the first step is where a small model most often goes wrong, and an
+inapplicable first action drops its whole sample. This goes beyond the paper (which checks
+preconditions only after sampling); the planner offers it as ``constrain="grammar-first"``.
+
 The model stops by ending its turn (llama.cpp allows end-of-generation once the grammar is
 in an accepting state, i.e. after any complete line) or by reaching ``max_lines`` lines.
 At least one line is required: an empty plan is never a useful sample.
@@ -38,14 +44,19 @@ def _alternatives(texts: list[str]) -> str:
     return " | ".join(gbnf_literal(t) for t in texts)
 
 
-def plan_grammar(task: Task, *, ground: bool = True, max_lines: int = 40) -> str:
+def plan_grammar(
+    task: Task, *, ground: bool = True, max_lines: int = 40, first_applicable: bool = False
+) -> str:
     """Return a GBNF grammar of plans for ``task``: 1..``max_lines`` action lines.
 
-    Raises ``ConfigError`` when ``max_lines`` is below 1 or the task has no action to write
-    (a grammar with no alternative would not parse in llama.cpp).
+    Raises ``ConfigError`` when ``max_lines`` is below 1, when ``first_applicable`` is asked
+    of the lifted form or no action applies in ``task.init``, or when the task has no action
+    to write (a grammar with no alternative would not parse in llama.cpp).
     """
     if max_lines < 1:
         raise ConfigError(f"max_lines must be at least 1, not {max_lines}")
+    if first_applicable and not ground:
+        raise ConfigError("first_applicable needs the ground form of the plan grammar")
     rules: list[str] = []
     heads: list[str] = []
     if ground:
@@ -84,4 +95,16 @@ def plan_grammar(task: Task, *, ground: bool = True, max_lines: int = 40) -> str
         'step ::= "(" action ")\\n"',
         f"action ::= {' | '.join(heads)}",
     ]
+    if first_applicable:
+        firsts = sorted(
+            " ".join((a.name, *a.args)) for a in task.ground_all() if a.applicable(task.init)
+        )
+        if not firsts:
+            raise ConfigError(f"no action applies in the initial state of {task.name!r}")
+        rest = f" step{{0,{max_lines - 1}}}" if max_lines > 1 else ""
+        top = [
+            f"root ::= first{rest}",
+            f'first ::= "(" ({_alternatives(firsts)}) ")\\n"',
+            *top[1:],
+        ]
     return "\n".join(top + rules) + "\n"

@@ -43,8 +43,9 @@ __all__ = ["CONSTRAIN_MODES", "DEFAULT_TEMPERATURE", "SAMPLING_STAGE", "MCTSPlan
 
 #: Sampling temperature by default: above 0 so that the ``ns`` samples differ.
 DEFAULT_TEMPERATURE = 0.7
-#: What ``constrain`` may be.
-CONSTRAIN_MODES = ("grammar", "none")
+#: What ``constrain`` may be: the plan grammar, the plan grammar whose first line must be
+#: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), or none.
+CONSTRAIN_MODES = ("grammar", "grammar-first", "none")
 #: The ledger stage plan-sampling calls are booked to.
 SAMPLING_STAGE = "mcts-sampling"
 _FEEDBACK_LINES = 8
@@ -170,8 +171,13 @@ class MCTSPlanner:
                 task, start, Status.SOLVED_OPTIMAL, Plan(), zero, holds, "the subgoal holds already"
             )
         grammar = None
-        if self._constrain == "grammar":
-            grammar = plan_grammar(task, ground=True, max_lines=self._max_lines)
+        if self._constrain in ("grammar", "grammar-first"):
+            first = self._constrain == "grammar-first" and any(
+                a.applicable(task.init) for a in task.ground_all()
+            )
+            grammar = plan_grammar(
+                task, ground=True, max_lines=self._max_lines, first_applicable=first
+            )
         rng = random.Random(f"nsplan-mcts:{self._seed}:{_task_digest(task)}")
         plans: list[SampledPlan] = []
         rounds: list[dict[str, Any]] = []
