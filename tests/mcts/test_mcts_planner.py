@@ -114,6 +114,14 @@ def test_subgoal_that_already_holds_costs_no_model_call(sub: Task) -> None:
     assert set(result.stats) == set(_planner(model).solve(sub, Budget(30)).stats)
 
 
+def test_no_applicable_action_is_unsolvable_without_a_model_call(sub: Task) -> None:
+    """A state where nothing applies and the subgoal fails is proven unsolvable."""
+    model = ScriptedModel([[GOOD]])
+    stuck = sub.with_problem(init=frozenset())
+    result = _planner(model).solve(stuck, Budget(30))
+    assert result.status is Status.UNSOLVABLE and model.requests == []
+
+
 def test_constrain_none_sends_no_grammar_and_ledger_books_calls(sub: Task) -> None:
     """constrain="none" asks without a grammar; the ledger books the sampling stage."""
     model = ScriptedModel([[GOOD]])

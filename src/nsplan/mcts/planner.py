@@ -170,6 +170,12 @@ class MCTSPlanner:
             return self._result(
                 task, start, Status.SOLVED_OPTIMAL, Plan(), zero, holds, "the subgoal holds already"
             )
+        if not task.ground_all():  # nothing is reachable even in the delete relaxation
+            zero = dict.fromkeys(_STAT_KEYS, 0)
+            none: dict[str, Any] = {"tree": {}, "rounds": [], "fallback": None}
+            none |= {"pure_success": False, "constrain": self._constrain, "weights": None}
+            msg = "no action applies in the initial state and the subgoal does not hold"
+            return self._result(task, start, Status.UNSOLVABLE, None, zero, none, msg)
         grammar = None
         if self._constrain in ("grammar", "grammar-first"):
             first = self._constrain == "grammar-first" and any(
