@@ -41,20 +41,26 @@ def _check_honest(result: PlanResult, task: object) -> None:
 
 
 @pytest.mark.parametrize(
-    ("domain", "n"), [("blocksworld-new", 2), ("gripper-new", 2), ("barman-new", 2)]
+    ("domain", "fallback"),
+    [("blocksworld-new", False), ("gripper-new", True), ("barman-new", False)],
 )
 def test_embedded_model_gives_a_valid_plan_or_a_clean_failure(
-    model: EmbeddedModel, domain: str, n: int
+    model: EmbeddedModel, domain: str, fallback: bool
 ) -> None:
-    """A 2-step sub-problem of each domain: validated plan or clean failure, stats honest."""
-    task, plan = generated(domain, n)
+    """A 2-step sub-problem of each domain (n=2): a validated plan or a clean failure.
+
+    With Fast Downward as fallback (gripper) the sub-problem is always solved, and the
+    result says whether MCTS or the fallback solved it.
+    """
+    task, plan = generated(domain, 2)
     sub, _ = segment(task, plan, 0, 2)
     planner = MCTSPlanner(
         model,
-        examples=examples(domain, n, count=1, length=2),
+        examples=examples(domain, 2, count=1, length=2),
         ns=2,
         max_tokens=24,
         resample_rounds=0,
+        fallback=make_planner("fd", alias="lama-first") if fallback else None,
     )
     result = planner.solve(sub, Budget(120))
     _check_honest(result, sub)
@@ -63,27 +69,11 @@ def test_embedded_model_gives_a_valid_plan_or_a_clean_failure(
     tree = result.details["tree"]
     assert tree["nodes"] == result.stats["tree_nodes"] >= 1
     assert sum(tree["dropped_by_reason"].values()) == result.stats["dropped_actions"]
-
-
-def test_embedded_model_with_fast_downward_fallback_reports_assisted_success(
-    model: EmbeddedModel,
-) -> None:
-    """With Fast Downward as fallback the sub-problem is solved; the result says by whom."""
-    task, plan = generated("gripper-new", 2)
-    sub, _ = segment(task, plan, 0, 3)
-    planner = MCTSPlanner(
-        model,
-        examples=examples("gripper-new", 2, count=1, length=3),
-        ns=1,
-        max_tokens=24,
-        resample_rounds=0,
-        fallback=make_planner("fd", alias="lama-first"),
-    )
-    result = planner.solve(sub, Budget(120))
-    assert result.solved
-    _check_honest(result, sub)
-    if not result.details["pure_success"]:
-        assert result.details["fallback"] == "symbolic" and result.stats["fallback_used"] == 1
+    if fallback:
+        assert result.solved
+        used = not result.details["pure_success"]
+        assert result.stats["fallback_used"] == int(used)
+        assert result.details["fallback"] == ("symbolic" if used else None)
 
 
 def test_plan_sampling_through_openai_against_a_real_llama_server(
