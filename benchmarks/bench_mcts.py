@@ -100,18 +100,22 @@ def speed(repeats: int) -> None:
                 state = act.apply_unchecked(state)
         samples.append(_sample(k, lines, rng))
     completion = Completion(tuple(samples), Usage(), "synthetic")
-    times: dict[str, list[float]] = {"parse": [], "tree": [], "search": [], "total": []}
+    times: dict[str, list[float]] = {"parse": [], "tree": [], "search": [], "total": [], "cpu": []}
     tree = None
     result = None
     for r in range(repeats):
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         plans, _ = parse_samples(sub, completion)
         t1 = time.perf_counter()
-        tree = build_tree(sub.with_problem(), plans)  # a fresh task: no memoised groundings
+        # A new Task value per run, sharing single-action groundings as sub-problems do.
+        tree = build_tree(sub.with_problem(), plans)
         t2 = time.perf_counter()
         result = mcts_search(tree, random.Random(r), iterations=1000)
         t3 = time.perf_counter()
-        for key, value in zip(times, (t1 - t0, t2 - t1, t3 - t2, t3 - t0), strict=True):
+        cpu = time.thread_time() - c0
+        parts = (t1 - t0, t2 - t1, t3 - t2, t3 - t0, cpu)
+        for key, value in zip(times, parts, strict=True):
             value_ms = value * 1000
             times[key].append(value_ms)
     assert tree is not None and result is not None
@@ -119,6 +123,7 @@ def speed(repeats: int) -> None:
         f"speed: ns=5 plans x 30 steps -> {len(tree.nodes)} nodes, {len(tree.dropped)} dropped; "
         f"MCTS {result.outcome.value} after {result.iterations} iterations"
     )
+    print("  (wall-clock per stage and in total; cpu = the thread's CPU time for all three)")
     for key, values in times.items():
         print(
             f"  {key:6} median {statistics.median(values):7.2f} ms   "
