@@ -347,7 +347,7 @@ class MCTSPlanner:
         return PlanResult(
             status=status,
             plan=plan,
-            cost=float(len(plan)) if plan is not None else None,
+            cost=float(validate(task, plan).cost) if plan is not None else None,
             wall_time_s=self._clock() - start,
             planner_time_s=None,
             stats=stats,
