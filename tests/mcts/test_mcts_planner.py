@@ -122,6 +122,33 @@ def test_no_applicable_action_is_unsolvable_without_a_model_call(sub: Task) -> N
     assert result.status is Status.UNSOLVABLE and model.requests == []
 
 
+def test_time_budget_spent_in_sampling_is_a_timeout_without_fallback(sub: Task) -> None:
+    """When the model used up the time budget, no re-sampling and no fallback: TIMEOUT."""
+    ticks = iter(range(0, 10**6, 50))  # every clock reading is 50 s later
+
+    def clock() -> float:
+        return float(next(ticks))
+
+    fallback = _CountingPlanner()
+    planner = _planner(ScriptedModel([[BAD]]), resample_rounds=3, fallback=fallback, clock=clock)
+    result = planner.solve(sub, Budget(60))
+    assert result.status is Status.TIMEOUT and result.plan is None
+    assert result.stats["llm_calls"] == 1 and fallback.calls == 0
+
+
+class _CountingPlanner:
+    """A fallback that counts its calls and finds nothing."""
+
+    name = "counting"
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def solve(self, task: Task, budget: Budget) -> PlanResult:
+        self.calls += 1
+        return PlanResult(Status.UNSOLVED_INCOMPLETE)
+
+
 def test_constrain_none_sends_no_grammar_and_ledger_books_calls(sub: Task) -> None:
     """constrain="none" asks without a grammar; the ledger books the sampling stage."""
     model = ScriptedModel([[GOOD]])
