@@ -206,7 +206,7 @@ def _span_weight(sample: Sample, starts: list[int], lo: int, hi: int) -> float:
     return math.fsum(picked)
 
 
-def _locate(sample: Sample, line_start: int, raw: str, text: str) -> tuple[int, int]:
+def _locate(line_start: int, raw: str, text: str) -> tuple[int, int]:
     offset = raw.find(text)
     start = line_start + (offset if offset >= 0 else 0)
     return start, start + (len(text) if offset >= 0 else len(raw))
@@ -235,7 +235,7 @@ def parse_samples(task: Task, completion: Completion) -> tuple[tuple[SampledPlan
             if found is None:
                 continue
             text, step = found
-            lo, hi = _locate(sample, start, raw, text)
+            lo, hi = _locate(start, raw, text)
             rows.append((number, text, step, lo, hi))
         parsed.append(rows)
     freq: dict[str, float] = {}
