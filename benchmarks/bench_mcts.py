@@ -17,7 +17,8 @@ and with the embedded model (a few minutes on a busy 2-core machine)::
    generated problem make a sub-problem (an agenda-like split: the subgoal is what those
    steps achieve); the embedded model samples ``--ns`` plans with and without the plan
    grammar. Printed: the share of checked sampled actions that were applicable, and how
-   many sub-problems pure MCTS solved (no fallback; every plan validated).
+   many sub-problems pure MCTS solved (no fallback; every plan validated). ``--whole``
+   gives the model the whole problem instead (the paper's no-decomposition ablation).
 """
 
 from __future__ import annotations
@@ -132,14 +133,18 @@ def speed(repeats: int) -> None:
 
 
 def with_model(
-    spec: str, sizes: list[int], ns: int, seg_len: int, max_tokens: int, modes: list[str]
+    spec: str,
+    sizes: list[int],
+    ns: int,
+    seg_len: int,
+    max_tokens: int,
+    modes: list[str],
+    whole: bool = False,
 ) -> None:
     """Print applicable share and pure-MCTS success per domain, size and constraint."""
     model = make_model(spec)
-    print(
-        f"model: {spec}; ns={ns}; sub-problem = first {seg_len} witness steps; "
-        f"max_tokens={max_tokens}"
-    )
+    what = "the whole problem (no decomposition)" if whole else f"first {seg_len} witness steps"
+    print(f"model: {spec}; ns={ns}; sub-problem = {what}; max_tokens={max_tokens}")
     print(
         f"{'domain':16} {'n':>2} {'constrain':9} {'applicable':>10} {'checked':>7} "
         f"{'pure':>5} {'nodes':>5} {'llm_s':>6}"
@@ -153,7 +158,7 @@ def with_model(
         examples = [PlanExample(sub_ex.init, sub_ex.goal, seg_ex)]
         for n in sizes:
             task, plan = generated(domain, n)
-            sub, _ = segment(task, plan, 0, seg_len)
+            sub = task if whole else segment(task, plan, 0, seg_len)[0]
             for constrain in modes:
                 planner = MCTSPlanner(
                     model,
@@ -199,11 +204,14 @@ def main() -> None:
     parser.add_argument("--ns", type=int, default=3)
     parser.add_argument("--segment", type=int, default=3)
     parser.add_argument("--max-tokens", type=int, default=64)
+    parser.add_argument("--whole", action="store_true", help="whole problems (the ablation)")
     parser.add_argument("--modes", nargs="+", default=["grammar", "none"], choices=CONSTRAIN_MODES)
     args = parser.parse_args()
     speed(args.repeats)
     if not args.speed_only:
-        with_model(args.llm, args.sizes, args.ns, args.segment, args.max_tokens, args.modes)
+        with_model(
+            args.llm, args.sizes, args.ns, args.segment, args.max_tokens, args.modes, args.whole
+        )
 
 
 if __name__ == "__main__":
