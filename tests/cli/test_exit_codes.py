@@ -14,8 +14,8 @@ from nsplan.cli.exit_codes import ExitCode
 
 CLI = Path(__file__).resolve().parents[2] / "src" / "nsplan" / "cli"
 
-#: Command modules another helper owns that still return literal codes (issue 9 item 4).
-PENDING = {"llm_cmd.py"}
+#: Command modules that still return literal codes (none: keep it that way).
+PENDING: set[str] = set()
 
 
 def _help(argv: list[str]) -> str:

@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode
 from nsplan.errors import ConfigError
 from nsplan.llm import (
     DEFAULT_SPEC,
@@ -181,7 +182,7 @@ def _usage(parser: argparse.ArgumentParser) -> _Run:
 
     def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         parser.print_help(err)
-        return 2
+        return ExitCode.BAD_INPUT
 
     return run
 
@@ -199,7 +200,7 @@ def _run_info(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         print(json.dumps(info.to_record(), indent=2), file=out)
     else:
         _print_info(info, out)
-    return 0
+    return ExitCode.OK
 
 
 def _yes_no(value: bool | None) -> str:
@@ -266,7 +267,7 @@ def _run_complete(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         print(json.dumps(completion.to_record(), indent=2, ensure_ascii=False), file=out)
     else:
         _print_completion(completion, out, tokens=not args.no_tokens)
-    return 0
+    return ExitCode.OK
 
 
 def _print_completion(completion: Completion, out: TextIO, *, tokens: bool) -> None:
@@ -316,12 +317,10 @@ def _run_cache_stats(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 def _integrity_code(integrity: str, err: TextIO) -> int:
     """Return 0 for a sound file, else say so and return 3 (replay and export refuse it)."""
-    from nsplan.cli.main import EXIT_FAILURE  # here: main imports this module
-
     if integrity == "ok":
-        return 0
+        return ExitCode.OK
     print(f"nsplan: error: the cache is damaged: {integrity}", file=err)
-    return EXIT_FAILURE
+    return ExitCode.FAILURE
 
 
 def _run_cache_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
@@ -336,7 +335,7 @@ def _run_cache_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int
             print(f"exported {count} samples to {target}", file=err)
         else:
             _write_entries(cache, out)
-    return 0
+    return ExitCode.OK
 
 
 def _write_entries(cache: LLMCache, stream: TextIO) -> int:
@@ -351,4 +350,4 @@ def _run_cache_clear(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     with LLMCache(cache_path(args), create=False) as cache:
         removed = cache.clear()
     print(f"removed {removed} samples from {cache.path}", file=out)
-    return 0
+    return ExitCode.OK
