@@ -100,6 +100,6 @@ def test_subproblem_grounding_equals_fresh_grounding() -> None:
     sub = task.with_problem(init=state, goal=task.goal, name="sub")
     fresh = parse_task(task.domain_pddl, sub.problem_pddl())
     assert sub.ground_all() == fresh.ground_all()
-    assert sub._memo["static"] is task._memo["static"]
+    assert sub._grounding["static"] is task._grounding["static"]
     other = task.with_problem(init=state - {("in-city", ("pos1", "city1"))}, name="changed")
     assert other.ground_all() == parse_task(task.domain_pddl, other.problem_pddl()).ground_all()

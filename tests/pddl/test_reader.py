@@ -91,18 +91,47 @@ def test_empty_file_is_a_syntax_error() -> None:
     ],
 )
 def test_semantic_errors_are_named(domain: str, problem: str, message: str) -> None:
-    """Undeclared names, wrong arities, wrong types and missing requirements are named."""
+    """Undeclared names, wrong arities, wrong types and missing requirements are named.
+
+    Missing requirements are refused in strict mode only (by default they are warnings, as
+    VAL and Fast Downward accept them: see test_missing_requirement_is_a_warning).
+    """
     with pytest.raises(PDDLSemanticError) as info:
-        parse_task(domain, problem)
+        parse_task(domain, problem, strict=True)
     assert message in str(info.value)
 
 
-def test_disjunctive_precondition_is_unsupported_with_a_clear_message() -> None:
-    """An (or ...) precondition is refused by name, not mis-handled."""
+@pytest.mark.parametrize(
+    ("domain", "problem", "requirement"),
+    [
+        (LIGHTS.replace(":negative-preconditions ", ""), LIGHTS_P01, ":negative-preconditions"),
+        (LIGHTS.replace(" :equality", ""), LIGHTS_P01, ":equality"),
+        (LOG.replace(":typing", ""), LOG_P01, ":typing"),
+    ],
+)
+def test_missing_requirement_is_a_warning(domain: str, problem: str, requirement: str) -> None:
+    """By default a feature used without its requirement is accepted and named in warnings."""
+    task = parse_task(domain, problem)
+    assert any(requirement in w for w in task.warnings)
+    assert any(requirement in w for w in task.domain.warnings)
+
+
+def test_disjunctive_precondition_is_supported() -> None:
+    """An (or ...) precondition is read as a ground condition (issue 8 coverage; nsplan
+    refused it before)."""
     domain = BW_DOMAIN.replace(
         ":requirements :strips", ":requirements :strips :disjunctive-preconditions"
     ).replace(":precondition (holding ?x)", ":precondition (or (holding ?x) (clear ?x))")
-    with pytest.raises(UnsupportedPDDLError, match="disjunctive"):
+    task = parse_task(domain, BW_P01)
+    assert task.schemas["put-down"].condition is not None
+
+
+def test_numeric_condition_is_unsupported_with_a_clear_message() -> None:
+    """A numeric precondition is refused by name, not mis-handled."""
+    domain = BW_DOMAIN.replace(
+        ":requirements :strips", ":requirements :strips :numeric-fluents"
+    ).replace(":precondition (holding ?x)", ":precondition (> (total-cost) 1)")
+    with pytest.raises(UnsupportedPDDLError, match="numeric conditions"):
         parse_task(domain, BW_P01)
 
 

@@ -2,6 +2,8 @@
 
 from nsplan.model.actions import ConditionalEffect, GroundAction
 from nsplan.model.atoms import Atom, Literal, State, atom, atom_str, holds_all
+from nsplan.model.domain import Domain
+from nsplan.model.formula import Condition, Formula
 from nsplan.model.grounding import SuccessorGenerator
 from nsplan.model.plan import Plan, PlanStep, format_plan, parse_plan, read_plan, write_plan
 from nsplan.model.schema import ActionSchema, AtomTemplate, EffectTemplate, Parameter
@@ -12,9 +14,12 @@ __all__ = [
     "ActionSchema",
     "Atom",
     "AtomTemplate",
+    "Condition",
     "ConditionalEffect",
+    "Domain",
     "EffectTemplate",
     "FailureKind",
+    "Formula",
     "GroundAction",
     "Literal",
     "Parameter",

@@ -10,28 +10,20 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from nsplan.errors import GroundingError
 from nsplan.model.actions import ConditionalEffect, GroundAction
 from nsplan.model.atoms import Atom
+from nsplan.model.formula import (
+    TRUE,
+    AtomTemplate,
+    Condition,
+    Formula,
+    Parameter,
+    conjoin,
+    quantified_bindings,
+)
 
-
-@dataclass(frozen=True, slots=True)
-class AtomTemplate:
-    """An atom whose terms may be variables (strings starting with ``?``)."""
-
-    predicate: str
-    terms: tuple[str, ...]
-
-    def ground(self, binding: Mapping[str, str]) -> Atom:
-        """Substitute variables by objects; constants stay as they are."""
-        return (self.predicate, tuple(binding[t] if t[0] == "?" else t for t in self.terms))
-
-
-@dataclass(frozen=True, slots=True)
-class Parameter:
-    """An action (or forall) parameter: a variable name and its allowed types (``either``)."""
-
-    name: str
-    types: tuple[str, ...]
+__all__ = ["ActionSchema", "AtomTemplate", "EffectTemplate", "Parameter"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,6 +35,7 @@ class EffectTemplate:
     cond_neg: tuple[AtomTemplate, ...]
     add: tuple[AtomTemplate, ...]
     delete: tuple[AtomTemplate, ...]
+    cond: Formula | None = None  # the non-conjunctive rest of the condition, if any
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,7 +44,12 @@ class ActionSchema:
 
     ``equal``/``distinct`` hold the ``(= t1 t2)`` and ``(not (= t1 t2))`` constraints.
     ``effects`` holds the effects that are conditional or quantified; plain ones are in
-    ``add``/``delete``.
+    ``add``/``delete``. ``condition`` is the non-conjunctive rest of the precondition.
+
+    ``cost`` is the constant part of the action's ``(increase (total-cost) ...)`` effects and
+    ``cost_terms`` the numeric functions it adds (static, valued in the problem's init); an
+    action without an increase costs 0 when the problem minimises total-cost, as VAL and Fast
+    Downward count it. Without that metric every action costs 1 (VAL's plan length).
     """
 
     name: str
@@ -64,6 +62,8 @@ class ActionSchema:
     delete: tuple[AtomTemplate, ...]
     effects: tuple[EffectTemplate, ...] = ()
     cost: int = 1
+    condition: Formula | None = None
+    cost_terms: tuple[AtomTemplate, ...] = ()
 
     @property
     def arity(self) -> int:
@@ -81,28 +81,57 @@ class ActionSchema:
         return True
 
     def instantiate(
-        self, binding: Mapping[str, str], objects_of_type: Mapping[str, tuple[str, ...]]
+        self,
+        binding: Mapping[str, str],
+        objects_of_type: Mapping[str, tuple[str, ...]],
+        numeric: Mapping[Atom, int] | None = None,
     ) -> GroundAction:
         """Ground this schema under a complete binding of its parameters.
 
         The caller has checked types and (in)equalities. ``objects_of_type`` is needed only
-        to expand ``forall`` effects.
+        to expand quantifiers. ``numeric`` holds the problem's function values when costs
+        count (metric ``minimize (total-cost)``); ``None`` means unit costs. A cost function
+        without a value raises ``GroundingError`` (VAL cannot apply such an action either).
         """
         args = tuple(binding[p.name] for p in self.params)
+        cost = 1
+        if numeric is not None:
+            cost = self.cost
+            for term in self.cost_terms:
+                key = term.ground(binding)
+                value = numeric.get(key)
+                if value is None:
+                    raise GroundingError(
+                        f"({self.name} {' '.join(args)}): its cost "
+                        f"({key[0]} {' '.join(key[1])}) has no value in the problem"
+                    )
+                cost += value
+        condition: Condition | None = None
+        if self.condition is not None:
+            condition = self.condition.ground(binding, objects_of_type)
+            if condition == TRUE:
+                condition = None
         add = {t.ground(binding) for t in self.add}
         delete = {t.ground(binding) for t in self.delete}
         conditional: list[ConditionalEffect] = []
         for eff in self.effects:
-            for sub in _forall_bindings(eff.params, binding, objects_of_type):
+            for sub in quantified_bindings(eff.params, binding, objects_of_type):
+                general: Condition | None = None
+                if eff.cond is not None:
+                    general = conjoin([eff.cond.ground(sub, objects_of_type)])
+                    if general == TRUE:
+                        general = None
+                    elif general.op == "or" and not general.parts:
+                        continue  # the condition is false whatever the state
                 c_pos = frozenset(t.ground(sub) for t in eff.cond_pos)
                 c_neg = frozenset(t.ground(sub) for t in eff.cond_neg)
                 e_add = frozenset(t.ground(sub) for t in eff.add)
                 e_del = frozenset(t.ground(sub) for t in eff.delete)
-                if not c_pos and not c_neg:
+                if not c_pos and not c_neg and general is None:
                     add |= e_add
                     delete |= e_del
                 else:
-                    conditional.append(ConditionalEffect(c_pos, c_neg, e_add, e_del))
+                    conditional.append(ConditionalEffect(c_pos, c_neg, e_add, e_del, general))
         return GroundAction(
             name=self.name,
             args=args,
@@ -110,23 +139,11 @@ class ActionSchema:
             pre_neg=frozenset(t.ground(binding) for t in self.pre_neg),
             add=frozenset(add),
             delete=frozenset(delete),
-            cost=self.cost,
+            cost=cost,
             conditional=tuple(conditional),
+            condition=condition,
         )
 
 
 def _term(term: str, binding: Mapping[str, str]) -> str:
     return binding[term] if term[0] == "?" else term
-
-
-def _forall_bindings(
-    params: tuple[Parameter, ...],
-    binding: Mapping[str, str],
-    objects_of_type: Mapping[str, tuple[str, ...]],
-) -> list[dict[str, str]]:
-    """Expand the bindings of a ``forall`` effect's variables, extending ``binding``."""
-    result = [dict(binding)]
-    for param in params:
-        domain = sorted({o for t in param.types for o in objects_of_type.get(t, ())})
-        result = [{**b, param.name: obj} for b in result for obj in domain]
-    return result

@@ -1,4 +1,4 @@
-"""The planning task: a domain's schemas with one problem's objects, initial state and goal."""
+"""The planning task: a parsed domain with one problem's objects, initial state and goal."""
 
 from __future__ import annotations
 
@@ -10,50 +10,87 @@ from typing import TYPE_CHECKING, Any
 from nsplan.errors import GroundingError
 from nsplan.model.actions import GroundAction
 from nsplan.model.atoms import Atom, Literal, State
+from nsplan.model.domain import Domain, type_ancestors
+from nsplan.model.formula import Condition
 from nsplan.model.schema import ActionSchema
+from nsplan.model.text import problem_text
 
 if TYPE_CHECKING:
     from nsplan.model.grounding import SuccessorGenerator
 
-
-def type_ancestors(types: Mapping[str, str | None], typ: str) -> frozenset[str]:
-    """Return ``typ``, its ancestors in the ``type -> parent`` map, and ``object``."""
-    chain, cur = {typ, "object"}, types.get(typ)
-    while cur is not None and cur not in chain:
-        chain.add(cur)
-        cur = types.get(cur)
-    return frozenset(chain)
+__all__ = ["Task", "type_ancestors"]
 
 
 @dataclass(frozen=True)
 class Task:
-    """A grounded-on-demand planning task.
+    """A planning task: a parsed ``Domain`` plus one problem (objects, init, goal).
 
-    ``types`` maps each type to its parent (``object`` has none). ``objects`` maps every
-    object *and* domain constant to its type; ``constants`` says which of them the domain
-    declares, so the problem writer leaves them out of ``:objects``. ``domain_pddl`` is the
-    domain text, handed unchanged to external planners.
+    ``objects`` maps every object *and* domain constant to its type. ``goal`` is the goal's
+    conjunction of literals; a goal that is not a conjunction of literals (``or``,
+    quantifiers) keeps the rest, ground, in ``goal_condition``. ``numeric`` holds the
+    problem's function values (``(= (road-length a b) 10)``) and ``metric`` tells whether
+    the problem minimises ``total-cost`` (otherwise every action costs 1, as VAL counts).
+    The domain's fields are reachable from the task too (``task.schemas``, ``task.types``...).
     """
 
+    domain: Domain
     name: str
-    domain_name: str
-    requirements: frozenset[str]
-    types: Mapping[str, str | None]
-    predicates: Mapping[str, tuple[tuple[str, ...], ...]]
-    schemas: Mapping[str, ActionSchema]
     objects: Mapping[str, str]
-    constants: frozenset[str]
     init: State
     goal: tuple[Literal, ...]
-    domain_pddl: str
+    goal_condition: Condition | None = None
+    numeric: Mapping[Atom, int] = field(default_factory=dict)
+    metric: bool = False
+    problem_warnings: tuple[str, ...] = ()
     # Derived data computed on first use; not part of equality.
     _memo: dict[str, Any] = field(default_factory=dict, compare=False, hash=False, repr=False)
 
+    # -- the domain's fields -----------------------------------------------------------
+    @property
+    def domain_name(self) -> str:
+        """Return the domain's name."""
+        return self.domain.name
+
+    @property
+    def requirements(self) -> frozenset[str]:
+        """Return the domain's requirements."""
+        return self.domain.requirements
+
+    @property
+    def types(self) -> Mapping[str, str | None]:
+        """Map each type to its (first) parent."""
+        return self.domain.types
+
+    @property
+    def predicates(self) -> Mapping[str, tuple[tuple[str, ...], ...]]:
+        """Map each predicate to its argument types."""
+        return self.domain.predicates
+
+    @property
+    def schemas(self) -> Mapping[str, ActionSchema]:
+        """Map each action name to its schema."""
+        return self.domain.schemas
+
+    @property
+    def constants(self) -> frozenset[str]:
+        """Return the names of the domain's constants (left out of the problem's :objects)."""
+        return frozenset(self.domain.constants)
+
+    @property
+    def domain_pddl(self) -> str:
+        """Return the domain's PDDL text."""
+        return self.domain.domain_pddl
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Return what the domain and problem were accepted with leniently."""
+        return self.domain.warnings + self.problem_warnings
+
     # -- types and objects -------------------------------------------------------------
-    @cached_property
+    @property
     def supertypes(self) -> Mapping[str, frozenset[str]]:
         """Map each type to itself and all its ancestors."""
-        return {t: type_ancestors(self.types, t) for t in set(self.types) | {"object"}}
+        return self.domain.supertypes
 
     @cached_property
     def objects_of_type(self) -> Mapping[str, tuple[str, ...]]:
@@ -70,17 +107,10 @@ class Task:
         return any(t in sups for t in types)
 
     # -- predicates over states --------------------------------------------------------
-    @cached_property
+    @property
     def static_predicates(self) -> frozenset[str]:
         """Return the predicates no action changes: their facts are fixed by ``init``."""
-        changed: set[str] = set()
-        for schema in self.schemas.values():
-            changed.update(t.predicate for t in schema.add)
-            changed.update(t.predicate for t in schema.delete)
-            for eff in schema.effects:
-                changed.update(t.predicate for t in eff.add)
-                changed.update(t.predicate for t in eff.delete)
-        return frozenset(p for p in self.predicates if p not in changed)
+        return self.domain.static_predicates
 
     @cached_property
     def static_facts(self) -> frozenset[Atom]:
@@ -89,12 +119,32 @@ class Task:
         return frozenset(a for a in self.init if a[0] in static)
 
     def is_goal(self, state: State) -> bool:
-        """Tell whether ``state`` satisfies every goal literal."""
-        return all((lit.atom in state) is lit.positive for lit in self.goal)
+        """Tell whether ``state`` satisfies every goal literal (and the goal condition)."""
+        return all((lit.atom in state) is lit.positive for lit in self.goal) and (
+            self.goal_condition is None or self.goal_condition.holds(state)
+        )
 
     def unmet_goals(self, state: State) -> tuple[Literal, ...]:
-        """Return the goal literals that are false in ``state``, in goal order."""
+        """Return the goal literals that are false in ``state``, in goal order.
+
+        A false ``goal_condition`` is not a literal: ``is_goal`` tells it, and
+        ``nsplan.model.validate`` reports it.
+        """
         return tuple(lit for lit in self.goal if (lit.atom in state) is not lit.positive)
+
+    # -- grounding ---------------------------------------------------------------------
+    @property
+    def _grounding(self) -> dict[str, Any]:
+        """Return the grounding memo shared by every task of this domain with these objects."""
+        hit: dict[str, Any] | None = self._memo.get("grounding")
+        if hit is None:
+            key = (
+                tuple(sorted(self.objects.items())),
+                tuple(sorted(self.numeric.items())) if self.metric else None,
+            )
+            hit = self.domain.grounding_memo(key)
+            self._memo["grounding"] = hit
+        return hit
 
     # -- grounding ---------------------------------------------------------------------
     def ground(self, name: str, args: Sequence[str]) -> GroundAction:
@@ -104,7 +154,9 @@ class Task:
         grounding of the task. Results are memoised per task.
         """
         key = (name.lower(), tuple(a.lower() for a in args))
-        memo: dict[tuple[str, tuple[str, ...]], GroundAction] = self._memo.setdefault("ground", {})
+        memo: dict[tuple[str, tuple[str, ...]], GroundAction] = self._grounding.setdefault(
+            "ground", {}
+        )
         hit = memo.get(key)
         if hit is not None:
             return hit
@@ -129,7 +181,9 @@ class Task:
             raise GroundingError(
                 f"({key[0]} {' '.join(key[1])}) violates an (in)equality in its precondition"
             )
-        action = schema.instantiate(binding, self.objects_of_type)
+        action = schema.instantiate(
+            binding, self.objects_of_type, self.numeric if self.metric else None
+        )
         memo[key] = action
         return action
 
@@ -143,10 +197,11 @@ class Task:
         if cached is None:
             from nsplan.model.grounding import ground_static, relaxed_reachable
 
-            shared = self._memo.get("static")
+            memo = self._grounding
+            shared = memo.get("static")
             if shared is None or shared[0] != self.static_facts:
                 shared = (self.static_facts, ground_static(self))
-                self._memo["static"] = shared
+                memo["static"] = shared
             cached = relaxed_reachable(self.init, shared[1])
             self._memo["all"] = cached
         return cached
@@ -168,20 +223,20 @@ class Task:
         goal: Iterable[Literal] | None = None,
         name: str | None = None,
     ) -> Task:
-        """Return the task with the same domain and objects but a new init and/or goal."""
+        """Return the task with the same domain and objects but a new init and/or goal.
+
+        A new ``goal`` replaces the whole goal, ``goal_condition`` included. The grounding
+        memo is shared through the domain (same objects, same memo), not copied here.
+        """
         return replace(
             self,
             name=name if name is not None else self.name,
             init=frozenset(init) if init is not None else self.init,
             goal=tuple(goal) if goal is not None else self.goal,
-            # Single ground actions depend only on schemas and objects, and the statically
-            # pruned grounding only on the static facts too (checked on use): share them.
-            _memo={"ground": self._memo.setdefault("ground", {})}
-            | ({"static": self._memo["static"]} if "static" in self._memo else {}),
+            goal_condition=self.goal_condition if goal is None else None,
+            _memo={"grounding": self._grounding},
         )
 
     def problem_pddl(self) -> str:
         """Write this task's problem (objects, init, goal) as PDDL text."""
-        from nsplan.pddl.writer import write_problem
-
-        return write_problem(self)
+        return problem_text(self)

@@ -1,0 +1,379 @@
+"""Lift a domain's s-expression into a checked ``Domain``, in file order.
+
+Every declaration is checked as it is read: a duplicate (action, predicate, type, constant,
+function) is an error naming both; an undeclared predicate, variable, constant or type, or a
+wrong arity, is an error naming the action. Sections are read in file order and actions after
+the declarations, so the first error reported is the first in the file (with the
+declarations first). Nothing here iterates over a set, so no message depends on the hash seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from nsplan.model.domain import Domain
+from nsplan.model.formula import AtomTemplate, Formula, Parameter
+from nsplan.model.schema import ActionSchema, EffectTemplate
+from nsplan.pddl.common import (
+    KNOWN_REQUIREMENTS,
+    Checker,
+    FormulaReader,
+    node_text,
+    split_conjunction,
+)
+from nsplan.pddl.sexpr import Node, SList, Source
+
+_SECTIONS = (
+    "':action'",
+    "':constants'",
+    "':functions'",
+    "':predicates'",
+    "':requirements'",
+    "':types'",
+)
+_ACTION_KEYS = ("':effect'", "':parameters'", "':precondition'")
+_UNSUPPORTED_SECTIONS = {
+    ":derived": "derived predicates (:derived)",
+    ":durative-action": "durative actions (:durative-action)",
+    ":constraints": "constraints (:constraints)",
+    ":process": "processes (:process)",
+    ":event": "events (:event)",
+}
+
+
+def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
+    """Build a checked ``Domain`` from the parsed text of a domain file."""
+    check = Checker(src, frozenset(), strict)
+    if len(root) < 2 or root[0] != "define":
+        raise check.syntax(root, 0, repr(root[0]) if root else "')'", ("'define'",))
+    head = check.expect_list(root[1], root, 1, "(domain NAME)")
+    if len(head) != 2 or head[0] != "domain":
+        raise check.syntax(head, 0, repr(head[0]) if head else "')'", ("'domain'",))
+    name = check.expect_name(head, 1, "a domain name")
+    sections: list[tuple[int, SList]] = []
+    for i in range(2, len(root)):
+        sec = check.expect_list(root[i], root, i, "a domain section")
+        key = sec[0] if sec else ")"
+        if key in _UNSUPPORTED_SECTIONS:
+            raise check.unsupported(f"{_UNSUPPORTED_SECTIONS[str(key)]} is not supported")
+        if key not in (
+            ":requirements",
+            ":types",
+            ":constants",
+            ":predicates",
+            ":functions",
+            ":action",
+        ):
+            raise check.syntax(sec, 0, repr(key), _SECTIONS)
+        sections.append((i, sec))
+    builder = _Builder(check)
+    for _, sec in sections:
+        if sec[0] == ":requirements":
+            builder.requirements(sec)
+    check.requirements = frozenset(builder.reqs)
+    for _, sec in sections:
+        if sec[0] == ":types":
+            builder.types(sec)
+    for _, sec in sections:
+        key = sec[0]
+        if key == ":constants":
+            builder.constants(sec)
+        elif key == ":predicates":
+            builder.predicates(sec)
+        elif key == ":functions":
+            builder.functions(sec)
+    for _, sec in sections:
+        if sec[0] == ":action":
+            builder.action(sec)
+    parents = {t: tuple(p) for t, p in builder.parents.items()}
+    return Domain(
+        name=name,
+        requirements=frozenset(builder.reqs),
+        types={t: (p[0] if p else None) for t, p in parents.items()},
+        predicates=builder.preds,
+        constants=builder.consts,
+        schemas=builder.schemas,
+        functions=builder.funcs,
+        domain_pddl=src.original if src.original is not None else src.text,
+        type_parents={t: p for t, p in parents.items() if p},
+        warnings=tuple(check.warnings),
+        source=src.name,
+    )
+
+
+@dataclass
+class _Builder:
+    check: Checker
+    reqs: list[str] = field(default_factory=list)
+    parents: dict[str, list[str]] = field(default_factory=dict)
+    consts: dict[str, str] = field(default_factory=dict)
+    preds: dict[str, tuple[tuple[str, ...], ...]] = field(default_factory=dict)
+    pred_line: dict[str, int] = field(default_factory=dict)
+    funcs: dict[str, tuple[tuple[str, ...], ...]] = field(default_factory=dict)
+    schemas: dict[str, ActionSchema] = field(default_factory=dict)
+    action_line: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def reader(self) -> FormulaReader:
+        return FormulaReader(self.check, self.preds, self.consts, self.parents)
+
+    def _line(self, node: SList) -> int:
+        return self.check.src.position(node.tok)[0]
+
+    def requirements(self, sec: SList) -> None:
+        for i in range(1, len(sec)):
+            req = sec[i]
+            if not isinstance(req, str) or not req.startswith(":"):
+                raise self.check.syntax(sec, i, repr(node_text(req)), ("a requirement (:strips)",))
+            if req not in KNOWN_REQUIREMENTS:
+                raise self.check.semantic(f"unknown requirement {req!r}")
+            if req not in self.reqs:
+                self.reqs.append(req)
+
+    def types(self, sec: SList) -> None:
+        self.check.require(":typing", ":types")
+        declared: dict[str, str] = {}
+        for name, tags, _ in self.check.typed_list(sec, 1, "type name", variables=False):
+            if len(tags) > 1:
+                raise self.check.unsupported(f"type {name!r} has an (either ...) parent")
+            parent = tags[0]
+            if name == "object":  # VAL accepts `object` listed in :types
+                continue
+            if declared.get(name) == parent:
+                raise self.check.semantic(f"type {name!r} is declared twice in :types")
+            declared[name] = parent
+            plist = self.parents.setdefault(name, [])
+            if parent != "object" and parent not in plist:
+                plist.append(parent)  # a second parent (IPC storage): VAL accepts it
+            if parent != "object":
+                self.parents.setdefault(parent, [])
+
+    def constants(self, sec: SList) -> None:
+        for name, tags, _ in self.check.typed_list(sec, 1, "constant name", variables=False):
+            if len(tags) > 1:
+                raise self.check.unsupported(
+                    f"constant {name!r} has several types (either), only one is allowed"
+                )
+            self.reader.check_types(tags, f"constant {name!r} has")
+            if name in self.consts:
+                raise self.check.semantic(f"constant {name!r} is declared twice")
+            self.consts[name] = tags[0]
+
+    def _signature(self, decl: SList, what: str) -> tuple[str, tuple[tuple[str, ...], ...]]:
+        pname = self.check.expect_name(decl, 0, f"a {what} name")
+        params = self.reader.parameters(decl, f"{what} {pname!r}", start=1)
+        return pname, tuple(p.types for p in params)
+
+    def predicates(self, sec: SList) -> None:
+        for i in range(1, len(sec)):
+            decl = self.check.expect_list(sec[i], sec, i, "a predicate (name ?x ...)")
+            pname, sig = self._signature(decl, "predicate")
+            if pname in self.preds:
+                raise self.check.semantic(
+                    f"predicate {pname!r} is declared twice (line {self.pred_line[pname]} "
+                    f"and line {self._line(decl)})"
+                )
+            self.preds[pname] = sig
+            self.pred_line[pname] = self._line(decl)
+
+    def functions(self, sec: SList) -> None:
+        i = 1
+        while i < len(sec):
+            item = sec[i]
+            if item == "-":
+                if sec[i + 1 : i + 2] != ["number"]:
+                    raise self.check.unsupported(
+                        f"object fluents (functions of type {node_text(sec[i + 1])}) "
+                        "are not supported"
+                    )
+                i += 2
+                continue
+            decl = self.check.expect_list(item, sec, i, "a function (name ?x ...)")
+            fname, sig = self._signature(decl, "function")
+            if fname in self.funcs:
+                raise self.check.semantic(f"function {fname!r} is declared twice")
+            self.funcs[fname] = sig
+            i += 1
+
+    def action(self, sec: SList) -> None:
+        aname = self.check.expect_name(sec, 1, "an action name")
+        if aname in self.schemas:
+            raise self.check.semantic(
+                f"action {aname!r} is declared twice (line {self.action_line[aname]} "
+                f"and line {self._line(sec)})"
+            )
+        parts: dict[str, Node] = {}
+        i = 2
+        while i < len(sec):
+            key = sec[i]
+            if key not in (":parameters", ":precondition", ":effect") or key in parts:
+                raise self.check.syntax(sec, i, repr(node_text(key)), _ACTION_KEYS)
+            if i + 1 >= len(sec):
+                raise self.check.syntax(sec, i + 1, "')'", ("'('",))
+            parts[str(key)] = sec[i + 1]
+            i += 2
+        params: tuple[Parameter, ...] = ()
+        if ":parameters" in parts:
+            plist = self.check.expect_list(parts[":parameters"], sec, 3, "parameters")
+            params = self.reader.parameters(plist, f"action {aname!r}: parameter")
+        scope = frozenset(p.name for p in params)
+        pre = Formula("and")
+        if ":precondition" in parts:
+            pre = self.reader.formula(parts[":precondition"], scope, f"precondition of {aname!r}")
+        pos, neg, equal, distinct, rest = split_conjunction(pre)
+        effects = _Effects()
+        if ":effect" in parts:
+            self._effect(parts[":effect"], effects, scope, (), _Cond(), aname)
+        self.schemas[aname] = ActionSchema(
+            name=aname,
+            params=params,
+            pre_pos=tuple(pos),
+            pre_neg=tuple(neg),
+            equal=tuple(equal),
+            distinct=tuple(distinct),
+            add=tuple(effects.add),
+            delete=tuple(effects.delete),
+            effects=tuple(effects.nested),
+            cost=effects.cost,
+            condition=(rest[0] if len(rest) == 1 else Formula("and", parts=tuple(rest)))
+            if rest
+            else None,
+            cost_terms=tuple(effects.cost_terms),
+        )
+        self.action_line[aname] = self._line(sec)
+
+    def _effect(
+        self,
+        node: Node,
+        out: _Effects,
+        scope: frozenset[str],
+        params: tuple[Parameter, ...],
+        cond: _Cond,
+        aname: str,
+    ) -> None:
+        where = f"effect of {aname!r}"
+        if not isinstance(node, SList):
+            raise self.check.semantic(f"{where}: expected an effect, got {node!r}")
+        if not node:
+            return
+        head = node[0]
+        nested = bool(params) or not cond.empty
+        if head == "and":
+            for part in node[1:]:
+                self._effect(part, out, scope, params, cond, aname)
+        elif head == "when":
+            self.check.require(":conditional-effects", f"{where}: (when ...)")
+            if len(node) != 3:
+                raise self.check.semantic(f"{where}: (when condition effect) expected")
+            f = self.reader.formula(node[1], scope, f"condition in {where}")
+            pos, neg, equal, distinct, rest = split_conjunction(f)
+            extra = [Formula("eq", terms=p) for p in equal]
+            extra += [Formula("not", parts=(Formula("eq", terms=p),)) for p in distinct]
+            inner = _Cond(cond.pos + pos, cond.neg + neg, cond.rest + extra + rest)
+            self._effect(node[2], out, scope, params, inner, aname)
+        elif head == "forall":
+            if len(node) != 3 or not isinstance(node[1], SList):
+                raise self.check.semantic(f"{where}: (forall (variables) effect) expected")
+            new = self.reader.parameters(node[1], where)
+            inner_scope = scope | {p.name for p in new}
+            self._effect(node[2], out, inner_scope, params + new, cond, aname)
+        elif head in ("increase", "decrease", "assign", "scale-up", "scale-down"):
+            self._numeric(node, out, scope, nested, where)
+        elif head == "not":
+            if len(node) != 2 or not isinstance(node[1], SList):
+                raise self.check.semantic(f"{where}: (not (predicate ...)) expected")
+            tpl = self.reader.template(node[1], scope, where)
+            self._literal(tpl, False, out, params, cond, nested)
+        elif isinstance(head, str):
+            tpl = self.reader.template(node, scope, where)
+            self._literal(tpl, True, out, params, cond, nested)
+        else:
+            raise self.check.semantic(f"{where}: expected an effect, got {node_text(node)}")
+
+    def _literal(
+        self,
+        tpl: AtomTemplate,
+        positive: bool,
+        out: _Effects,
+        params: tuple[Parameter, ...],
+        cond: _Cond,
+        nested: bool,
+    ) -> None:
+        if not nested:
+            (out.add if positive else out.delete).append(tpl)
+            return
+        rest = cond.rest
+        out.nested.append(
+            EffectTemplate(
+                params,
+                tuple(cond.pos),
+                tuple(cond.neg),
+                (tpl,) if positive else (),
+                () if positive else (tpl,),
+                (rest[0] if len(rest) == 1 else Formula("and", parts=tuple(rest)))
+                if rest
+                else None,
+            )
+        )
+
+    def _numeric(
+        self, node: SList, out: _Effects, scope: frozenset[str], nested: bool, where: str
+    ) -> None:
+        head = node[0]
+        target = node[1] if len(node) == 3 else None
+        if head != "increase" or target != ["total-cost"]:
+            raise self.check.unsupported(
+                f"{where}: numeric effects other than (increase (total-cost) ...) "
+                f"are not supported: {node_text(node)}"
+            )
+        if nested:
+            raise self.check.unsupported(f"{where}: conditional action costs are not supported")
+        self.check.require(":action-costs", f"{where}: (increase (total-cost) ...)")
+        amount = node[2]
+        if isinstance(amount, str):
+            value = _number(amount)
+            if value is None or value != int(value):
+                raise self.check.unsupported(
+                    f"{where}: only integer action costs are supported, not {amount!r}"
+                )
+            if value < 0:
+                raise self.check.unsupported(f"{where}: negative action cost {amount!r}")
+            out.cost += int(value)
+            return
+        fname = amount[0] if amount else None
+        if not isinstance(fname, str) or fname not in self.funcs:
+            raise self.check.semantic(f"{where}: undeclared function in {node_text(amount)}")
+        terms = self.reader.terms(amount, scope, where)
+        if len(terms) != len(self.funcs[fname]):
+            raise self.check.semantic(
+                f"{where}: function {fname!r} takes {len(self.funcs[fname])} argument(s), "
+                f"got {len(terms)}"
+            )
+        out.cost_terms.append(AtomTemplate(fname, terms))
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+@dataclass
+class _Cond:
+    pos: list[AtomTemplate] = field(default_factory=list)
+    neg: list[AtomTemplate] = field(default_factory=list)
+    rest: list[Formula] = field(default_factory=list)
+
+    @property
+    def empty(self) -> bool:
+        return not (self.pos or self.neg or self.rest)
+
+
+@dataclass
+class _Effects:
+    add: list[AtomTemplate] = field(default_factory=list)
+    delete: list[AtomTemplate] = field(default_factory=list)
+    nested: list[EffectTemplate] = field(default_factory=list)
+    cost: int = 0
+    cost_terms: list[AtomTemplate] = field(default_factory=list)

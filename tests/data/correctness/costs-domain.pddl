@@ -1,0 +1,7 @@
+(define (domain costs)
+  (:requirements :strips :action-costs)
+  (:predicates (p) (q))
+  (:functions (total-cost) - number)
+  (:action free :parameters () :precondition (and) :effect (p))
+  (:action paid :parameters () :precondition (p)
+   :effect (and (q) (increase (total-cost) 5))))

@@ -1,0 +1,5 @@
+(define (domain dup)
+  (:requirements :strips)
+  (:predicates (p) (q))
+  (:action a :parameters () :precondition (and) :effect (p))
+  (:action a :parameters () :precondition (q) :effect (p)))

@@ -1,0 +1,3 @@
+(define (problem dup-1) (:domain dup)
+  (:init)
+  (:goal (p)))

@@ -1,0 +1,7 @@
+(define (domain dup)
+  (:requirements :strips :numeric-fluents)
+  (:predicates (p) (q))
+  (:functions (f1) (f2))
+  (:action zeta :parameters () :precondition (p) :effect (assign (f1) 1))
+  (:action alpha :parameters () :precondition (p) :effect (assign (f2) 2))
+  (:action mid :parameters () :precondition (p) :effect (assign (f1) 3)))
