@@ -12,6 +12,7 @@ from collections import Counter
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
+from nsplan.errors import GroundingError
 from nsplan.model.actions import GroundAction
 from nsplan.model.atoms import Atom, State
 from nsplan.model.schema import ActionSchema, AtomTemplate
@@ -35,6 +36,7 @@ def ground_static(task: Task) -> tuple[GroundAction, ...]:
 def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
     static = task.static_predicates
     facts = task.static_facts
+    numeric = task.numeric if task.metric else None
     params = schema.params
     names = [p.name for p in params]
     depth_of = {n: i for i, n in enumerate(names)}
@@ -76,7 +78,10 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
 
     def extend(i: int) -> Iterator[GroundAction]:
         if i == len(params):
-            yield schema.instantiate(binding, task.objects_of_type)
+            try:
+                yield schema.instantiate(binding, task.objects_of_type, numeric)
+            except GroundingError:
+                pass  # its cost function has no value: VAL cannot apply it either
             return
         for obj in domains[i]:
             binding[names[i]] = obj

@@ -42,13 +42,14 @@ class ValidationReport:
     failure: StepFailure | None
     unmet_goals: tuple[Literal, ...]
     final_state: State
+    goal_condition_false: bool = False  # the non-literal part of the goal (or, forall) is false
 
     @property
     def kind(self) -> FailureKind | None:
         """Return why the plan failed, or None if it is valid."""
         if self.failure is not None:
             return self.failure.kind
-        return FailureKind.GOAL if self.unmet_goals else None
+        return FailureKind.GOAL if self.unmet_goals or self.goal_condition_false else None
 
     def describe(self) -> str:
         """Say in one or two lines what the verdict is, for people."""
@@ -58,9 +59,10 @@ class ValidationReport:
             f = self.failure
             text = f"plan invalid: step {f.index + 1} {f.step}: {f.message}"
             return text
-        return "plan invalid: every step applies but goal literals are unmet: " + ", ".join(
-            str(g) for g in self.unmet_goals
-        )
+        unmet = [str(g) for g in self.unmet_goals]
+        if self.goal_condition_false:
+            unmet.append("the goal's condition")
+        return "plan invalid: every step applies but goal literals are unmet: " + ", ".join(unmet)
 
     def to_json(self) -> dict[str, Any]:
         """Return a JSON-ready dict (steps are 1-based in ``step`` and 0-based in ``index``)."""
@@ -116,4 +118,7 @@ def validate(task: Task, plan: Plan, state: State | None = None) -> ValidationRe
         current = action.apply_unchecked(current)
         cost += action.cost
     unmet = task.unmet_goals(current)
-    return ValidationReport(not unmet, len(plan.steps), cost, None, unmet, current)
+    cond_false = task.goal_condition is not None and not task.goal_condition.holds(current)
+    return ValidationReport(
+        not unmet and not cond_false, len(plan.steps), cost, None, unmet, current, cond_false
+    )

@@ -95,7 +95,7 @@ class Checker:
 
     def expect_list(self, node: Node, parent: SList, index: int, what: str) -> SList:
         """Return ``node`` as a list, or raise a syntax error saying a list was expected."""
-        if isinstance(node, SList):
+        if isinstance(node, list):
             return node
         raise self.syntax(parent, index, repr(node), (f"'(' ({what})",))
 
@@ -106,7 +106,7 @@ class Checker:
         node = parent[index]
         if isinstance(node, str) and node[0] not in "?:":
             return node
-        found = "'('" if isinstance(node, SList) else repr(node)
+        found = "'('" if isinstance(node, list) else repr(node)
         raise self.syntax(parent, index, found, (what,))
 
     def typed_list(
@@ -133,7 +133,7 @@ class Checker:
                 i += 2
                 continue
             if not isinstance(item, str) or (item[0] == "?") is not variables or item[0] == ":":
-                found = "'('" if isinstance(item, SList) else repr(item)
+                found = "'('" if isinstance(item, list) else repr(item)
                 raise self.syntax(node, i, found, (f"a {what}", "'-'", "')'"))
             pending.append((item, i))
             i += 1
@@ -164,7 +164,7 @@ class FormulaReader:
 
     def formula(self, node: Node, scope: frozenset[str], where: str) -> Formula:
         """Lift one condition; ``scope`` holds the variables in scope."""
-        if not isinstance(node, SList):
+        if not isinstance(node, list):
             raise self.check.semantic(f"{where}: expected a condition, got {node!r}")
         if not node:
             return Formula("and")
@@ -195,7 +195,7 @@ class FormulaReader:
         if head in ("forall", "exists"):
             req = ":universal-preconditions" if head == "forall" else ":existential-preconditions"
             self.check.require(req, f"{where}: ({head} ...)")
-            if len(node) != 3 or not isinstance(node[1], SList):
+            if len(node) != 3 or not isinstance(node[1], list):
                 raise self.check.semantic(f"{where}: ({head} (variables) condition) expected")
             params = self.parameters(node[1], where)
             inner_scope = scope | {p.name for p in params}
@@ -289,11 +289,11 @@ def split_conjunction(
     equal: list[tuple[str, str]] = []
     distinct: list[tuple[str, str]] = []
     rest: list[Formula] = []
-    todo = [f]
+    todo = [f]  # a stack, children pushed in reverse: file order, linear time
     while todo:
-        g = todo.pop(0)
+        g = todo.pop()
         if g.op == "and":
-            todo[0:0] = list(g.parts)
+            todo.extend(reversed(g.parts))
         elif g.op == "atom" and g.atom is not None:
             pos.append(g.atom)
         elif g.op == "eq":

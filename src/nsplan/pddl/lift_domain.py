@@ -118,7 +118,8 @@ class _Builder:
         return FormulaReader(self.check, self.preds, self.consts, self.parents)
 
     def _line(self, node: SList) -> int:
-        return self.check.src.position(node.tok)[0]
+        src = self.check.src
+        return src.position(src.token_of(node))[0]
 
     def requirements(self, sec: SList) -> None:
         for i in range(1, len(sec)):
@@ -252,7 +253,7 @@ class _Builder:
         aname: str,
     ) -> None:
         where = f"effect of {aname!r}"
-        if not isinstance(node, SList):
+        if not isinstance(node, list):
             raise self.check.semantic(f"{where}: expected an effect, got {node!r}")
         if not node:
             return
@@ -272,7 +273,7 @@ class _Builder:
             inner = _Cond(cond.pos + pos, cond.neg + neg, cond.rest + extra + rest)
             self._effect(node[2], out, scope, params, inner, aname)
         elif head == "forall":
-            if len(node) != 3 or not isinstance(node[1], SList):
+            if len(node) != 3 or not isinstance(node[1], list):
                 raise self.check.semantic(f"{where}: (forall (variables) effect) expected")
             new = self.reader.parameters(node[1], where)
             inner_scope = scope | {p.name for p in new}
@@ -280,7 +281,7 @@ class _Builder:
         elif head in ("increase", "decrease", "assign", "scale-up", "scale-down"):
             self._numeric(node, out, scope, nested, where)
         elif head == "not":
-            if len(node) != 2 or not isinstance(node[1], SList):
+            if len(node) != 2 or not isinstance(node[1], list):
                 raise self.check.semantic(f"{where}: (not (predicate ...)) expected")
             tpl = self.reader.template(node[1], scope, where)
             self._literal(tpl, False, out, params, cond, nested)

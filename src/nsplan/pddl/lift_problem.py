@@ -48,20 +48,23 @@ def lift_problem(domain: Domain, root: SList, src: Source, strict: bool = False)
     objects = dict(domain.constants)
     if ":objects" in sections:
         _objects(check, domain, sections[":objects"], objects)
+        src.consume(sections[":objects"], 1)
     facts = _Facts(check, domain, objects)
-    init: set[Atom] = set()
+    init: list[Atom] = []  # a list, frozen once: a set here would be a second copy
     numeric: dict[Atom, int] = {}
     if ":init" in sections:
         facts.init(sections[":init"], init, numeric)
+        src.consume(sections[":init"], 1)  # frees the facts' tree: large problems stay small
     if ":goal" not in sections:
         raise check.syntax(root, len(root), "')'", ("'(:goal ...)'",))
     goal_sec = sections[":goal"]
     if len(goal_sec) != 2:
         raise check.semantic("the goal must be one condition: (:goal (and ...))")
+    goal, others = facts.goal_literals(goal_sec[1])
     reader = FormulaReader(check, domain.predicates, objects, domain.types)
-    formula = reader.formula(goal_sec[1], frozenset(), "goal")
+    formula = Formula("and", parts=tuple(reader.formula(g, frozenset(), "goal") for g in others))
     pos, neg, equal, distinct, rest = split_conjunction(formula)
-    goal = [Literal(facts.atom_of(t.predicate, t.terms, "goal"), True) for t in pos]
+    goal += [Literal(facts.atom_of(t.predicate, t.terms, "goal"), True) for t in pos]
     goal += [Literal(facts.atom_of(t.predicate, t.terms, "goal"), False) for t in neg]
     rest += [Formula("eq", terms=p) for p in equal]
     rest += [Formula("not", parts=(Formula("eq", terms=p),)) for p in distinct]
@@ -162,26 +165,65 @@ class _Facts:
                 )
         return (pname, args)
 
-    def init(self, sec: SList, init: set[Atom], numeric: dict[Atom, int]) -> None:
+    def goal_literals(self, node: Node) -> tuple[list[Literal], list[Node]]:
+        """Split a goal into its plain literals (checked here, fast) and the other parts.
+
+        Only a top-level ``and`` is split; ``(not (p ...))`` needs :negative-preconditions.
+        """
+        parts: list[Node] = (
+            list(node[1:]) if isinstance(node, list) and node[:1] == ["and"] else [node]
+        )
+        literals: list[Literal] = []
+        others: list[Node] = []
+        preds = self.allowed
+        for part in parts:
+            positive = True
+            atom_node = part
+            if isinstance(part, list) and len(part) == 2 and part[0] == "not":
+                positive, atom_node = False, part[1]
+            if (
+                isinstance(atom_node, list)
+                and atom_node
+                and atom_node[0] in preds
+                and all(isinstance(a, str) and a[0] != "?" for a in atom_node)
+            ):
+                if not positive:
+                    self.check.require(
+                        ":negative-preconditions", f"goal: negative condition {node_text(part)}"
+                    )
+                args = tuple(str(a) for a in atom_node[1:])
+                literals.append(Literal(self.atom_of(str(atom_node[0]), args, "goal"), positive))
+            else:
+                others.append(part)
+        return literals, others
+
+    def init(self, sec: SList, init: list[Atom], numeric: dict[Atom, int]) -> None:
         """Read ``(:init ...)``: atoms, and ``(= (f args) value)`` function values."""
         allowed_of = self.allowed
         objects = self.objects
-        add = init.add
+        # Canonical strings: json.loads makes a new string per token; facts keep these
+        # instead, so that the parse tree's strings are freed and memory stays linear.
+        names = {n: n for n in objects}
+        preds = {p: (p, a, all(ok is None for ok in a)) for p, a in allowed_of.items()}
+        add = init.append
         for i in range(1, len(sec)):
             fact = sec[i]
-            if not isinstance(fact, SList) or not fact:
+            if not isinstance(fact, list) or not fact:
                 raise self.check.syntax(sec, i, repr(node_text(fact)), ("a fact (predicate ...)",))
             pname = fact[0]
-            allowed = allowed_of.get(pname) if isinstance(pname, str) else None
-            args = tuple(fact[1:])
-            if allowed is not None and len(args) == len(allowed):
-                for arg, ok in zip(args, allowed, strict=True):
-                    typ = objects.get(arg)  # type: ignore[arg-type]
-                    if typ is None or (ok is not None and typ not in ok):
-                        break
+            entry = preds.get(pname) if isinstance(pname, str) else None
+            if entry is not None and len(fact) == len(entry[1]) + 1:
+                try:
+                    args = tuple([names[a] for a in fact[1:]])
+                except (KeyError, TypeError):
+                    pass
                 else:
-                    add((pname, args))  # type: ignore[arg-type]
-                    continue
+                    if entry[2] or all(
+                        ok is None or objects[a] in ok for a, ok in zip(args, entry[1], strict=True)
+                    ):
+                        add((entry[0], args))
+                        continue
+            args = tuple(fact[1:])
             if pname == "=":
                 self._value(fact, numeric)
             elif pname == "not":
@@ -191,13 +233,13 @@ class _Facts:
             else:
                 if not isinstance(pname, str) or any(not isinstance(a, str) for a in args):
                     raise self.check.unsupported(f"init: fact {node_text(fact)} is not supported")
-                add(self.atom_of(pname, args, "init"))  # type: ignore[arg-type]
+                add(self.atom_of(pname, args, "init"))
 
     def _value(self, fact: SList, numeric: dict[Atom, int]) -> None:
-        if len(fact) != 3 or not isinstance(fact[1], SList) or not isinstance(fact[2], str):
+        if len(fact) != 3 or not isinstance(fact[1], list) or not isinstance(fact[2], str):
             raise self.check.unsupported(f"init: fact {node_text(fact)} is not supported")
         target: Node = fact[1]
-        fname = target[0] if isinstance(target, SList) and target else None
+        fname = target[0] if isinstance(target, list) and target else None
         if fname == "total-cost":
             return  # the cost counter's start value: the validator sums costs itself
         if not isinstance(fname, str) or fname not in self.domain.functions:

@@ -1,58 +1,61 @@
-"""Tokenize PDDL text and parse it into s-expressions, fast, keeping where every list starts.
+"""Tokenize PDDL text and parse it into s-expressions (nested lists of lower-case words), fast.
 
 This is nsplan's own reader for PDDL (the ``pddl`` library is kept as the reference reader in
 ``nsplan.pddl.reference``): the library's lark grammar took about 0.1 s for a 17-block problem
 and 2.5 s per MB. PDDL's concrete syntax is only parentheses and words, so one regular
-expression finds the tokens and a loop with a stack builds the nested lists; the checks that
-a grammar would do (which keyword may come where) are done by the lifter, which knows what
-it expected and says so.
+expression finds the tokens; the checks that a grammar would do (which keyword may come
+where) are done by the lifters, which know what they expected and say so.
 
-Positions are kept cheaply: each list remembers the index of its opening token. Only when an
-error is reported is the text scanned again to turn a token index into a line and column.
+Speed: a Python loop over tokens costs about a microsecond each, too slow for 50 MB problems.
+So the token list is joined into JSON text (``(`` -> ``[``, words quoted) and ``json.loads``
+builds the nested lists in C. Texts with a ``"`` or ``\\`` in a word (never in real PDDL) take
+the plain loop instead. Lists carry no positions: an error finds its node's position by
+walking the tree to it (by identity) and counting tokens, which costs time only on errors.
 """
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
-from typing import TypeAlias
+from typing import Any, TypeAlias
 
 from nsplan.errors import PDDLSyntaxError
 
+__all__ = ["Node", "SList", "Source", "parse_sexpr"]
+
 # A comment, or a parenthesis, or a word (anything up to whitespace, a parenthesis or ';').
 _TOKEN = re.compile(r";[^\n]*|([()]|[^\s();]+)")
+_COMMENT = re.compile(r";[^\n]*")
+_CHUNK = 1 << 20
 _ASCII_LOWER = str.maketrans("ABCDEFGHIJKLMNOPQRSTUVWXYZ", "abcdefghijklmnopqrstuvwxyz")
 
-
-class SList(list["Node"]):
-    """A parenthesised list; ``tok`` is the index of its ``(`` among the text's tokens."""
-
-    __slots__ = ("tok",)
-    tok: int
-
-
+#: A parenthesised list of nodes (a plain ``list``, so that ``json.loads`` can build it).
+SList: TypeAlias = list[Any]
+#: A word (``str``) or a list.
 Node: TypeAlias = "str | SList"
 
 
 class Source:
-    """The text being read, its name, and the mapping from token indices to line/column."""
+    """The text being read, its name, its tree, and token positions for error messages."""
 
-    __slots__ = ("text", "original", "name", "_offsets")
+    __slots__ = ("text", "original", "name", "root", "consumed", "_offsets")
 
     def __init__(self, text: str, name: str | Path | None, original: str | None = None) -> None:
         self.text = text  # lower-cased: positions are the same as in ``original``
         self.original = original
         self.name = str(name) if name is not None else None
+        self.root: SList = []
+        # Lists whose children a lifter has already used and dropped (to free memory), by id,
+        # with the number of tokens they held: positions after them stay right.
+        self.consumed: dict[int, tuple[SList, int]] = {}
         self._offsets: list[int] | None = None
 
     def position(self, tok: int) -> tuple[int, int]:
         """Return the 1-based line and column of token number ``tok`` (end of text if past)."""
         if self._offsets is None:
             self._offsets = [m.start(1) for m in _TOKEN.finditer(self.text) if m.group(1)]
-        if tok < len(self._offsets):
-            offset = self._offsets[tok]
-        else:
-            offset = len(self.text.rstrip())
+        offset = self._offsets[tok] if tok < len(self._offsets) else len(self.text.rstrip())
         line = self.text.count("\n", 0, offset) + 1
         column = offset - (self.text.rfind("\n", 0, offset) + 1) + 1
         return line, column
@@ -64,24 +67,54 @@ class Source:
         line, column = self.position(tok)
         return PDDLSyntaxError(message, self.name, line, column, tuple(sorted(expected)))
 
+    def token_of(self, node: SList) -> int:
+        """Return the index of ``node``'s opening parenthesis among the tokens."""
+        return self.child_token(node, -1)
+
     def child_token(self, node: SList, index: int) -> int:
-        """Return the token index where child ``index`` of ``node`` starts (for messages)."""
-        tokens = [m.group(1) for m in _TOKEN.finditer(self.text) if m.group(1)]
-        i, child, depth = node.tok + 1, 0, 0
-        while i < len(tokens):
-            if depth == 0 and child == index:
-                return i
-            t = tokens[i]
-            if t == "(":
-                depth += 1
-            elif t == ")":
-                if depth == 0:
-                    return i
-                depth -= 1
-            if depth == 0:
-                child += 1
-            i += 1
-        return i
+        """Return the token index where child ``index`` of ``node`` starts (-1: the list).
+
+        Walks the tree from the root, counting tokens, until it meets ``node`` itself.
+        """
+        count = 0
+        stack: list[tuple[SList, int]] = [(self.root, 0)]
+        while stack:
+            lst, i = stack.pop()
+            if i == 0:
+                if lst is node and index < 0:
+                    return count
+                count += 1  # '('
+            if lst is node and i == index:
+                return count
+            if i < len(lst):
+                stack.append((lst, i + 1))
+                child = lst[i]
+                if isinstance(child, list):
+                    stack.append((child, 0))
+                else:
+                    count += 1
+            else:
+                dropped = self.consumed.get(id(lst))
+                if dropped is not None and dropped[0] is lst:
+                    count += dropped[1]
+                if lst is node:
+                    return count  # past the last child: the ')'
+                count += 1  # ')'
+        return count
+
+    def consume(self, node: SList, keep: int) -> None:
+        """Drop ``node``'s children from ``keep`` on (already lifted), remembering their size."""
+        count = 0
+        todo = list(node[keep:])
+        while todo:
+            item = todo.pop()
+            if isinstance(item, list):
+                count += 2
+                todo.extend(item)
+            else:
+                count += 1
+        self.consumed[id(node)] = (node, count)
+        del node[keep:]
 
 
 def parse_sexpr(
@@ -95,30 +128,78 @@ def parse_sexpr(
     """
     lowered = text.lower() if text.isascii() else text.translate(_ASCII_LOWER)
     src = Source(lowered, name, text)
-    tokens = [t for t in _TOKEN.findall(lowered) if t]
-    if not tokens:
-        raise PDDLSyntaxError(f"empty {what}", src.name, 1, 1, ("'('",))
-    if tokens[0] != "(":
-        raise src.syntax_error(f"unexpected {tokens[0]!r}", 0, ("'('",))
-    intern: dict[str, str] = {}
-    stack: list[SList] = []
-    root = SList()
-    root.tok = 0
-    cur = root
-    for i in range(1, len(tokens)):
-        t = tokens[i]
+    root = _fast_build(lowered)
+    if root is None:
+        tokens = [t for t in _TOKEN.findall(lowered) if t]
+        if not tokens:
+            raise PDDLSyntaxError(f"empty {what}", src.name, 1, 1, ("'('",))
+        if tokens[0] != "(":
+            raise src.syntax_error(f"unexpected {tokens[0]!r}", 0, ("'('",))
+        end = _matching(tokens)
+        if end is None:
+            raise src.syntax_error("unexpected end of text", len(tokens), ("')'",))
+        if end + 1 < len(tokens):
+            raise src.syntax_error(f"unexpected {tokens[end + 1]!r}", end + 1, ("end of text",))
+        root = _slow_build(tokens)
+    src.root = root
+    return root, src
+
+
+def _fast_build(text: str) -> SList | None:
+    """Build the tree through ``json.loads``; None if the text needs the careful path.
+
+    The text is split into words with ``str.split`` (parentheses padded with spaces) one
+    chunk at a time, so that no token list of the whole text is ever held, and the words
+    are joined into JSON text. Everything per token runs in C.
+    """
+    if ";" in text:
+        text = _COMMENT.sub("", text)
+    if '"' in text or "\\" in text or text.count("(") != text.count(")"):
+        return None
+    pieces: list[str] = []
+    start = 0
+    while start < len(text):
+        stop = text.find("(", start + _CHUNK) if len(text) - start > _CHUNK else -1
+        stop = len(text) if stop < 0 else stop
+        chunk = text[start:stop].replace("(", " ( ").replace(")", " ) ").split()
+        if chunk:
+            pieces.append('","'.join(chunk))
+        start = stop
+    body = '"' + '","'.join(pieces) + '"'
+    del pieces
+    body = body.replace('"(",', "[").replace(',")"', "]").replace('"("', "[").replace('")"', "]")
+    try:
+        result = json.loads(body)
+    except ValueError:  # two top-level lists, ')' before its '(', a word outside: be careful
+        return None
+    return result if isinstance(result, list) else None
+
+
+def _matching(tokens: list[str]) -> int | None:
+    """Return the index of the ``)`` closing the first token, or None if it never closes."""
+    depth = 0
+    for i, t in enumerate(tokens):
         if t == "(":
-            new = SList()
-            new.tok = i
+            depth += 1
+        elif t == ")":
+            depth -= 1
+            if depth == 0:
+                return i
+    return None
+
+
+def _slow_build(tokens: list[str]) -> SList:
+    """Build the nested lists of a token list whose first list closes at its end."""
+    stack: list[SList] = []
+    cur: SList = []
+    for t in tokens[1:-1]:
+        if t == "(":
+            new: SList = []
             cur.append(new)
             stack.append(cur)
             cur = new
         elif t == ")":
-            if not stack:
-                if i + 1 < len(tokens):
-                    raise src.syntax_error(f"unexpected {tokens[i + 1]!r}", i + 1, ("end of text",))
-                return root, src
             cur = stack.pop()
         else:
-            cur.append(intern.setdefault(t, t))
-    raise src.syntax_error("unexpected end of text", len(tokens), ("')'",))
+            cur.append(t)
+    return cur
