@@ -215,13 +215,17 @@ class FormulaReader:
             raise self.check.semantic(f"{where}: expected a predicate name, got a list")
         return Formula("atom", atom=self.template(node, scope, where))
 
-    def parameters(self, node: SList, where: str, start: int = 0) -> tuple[Parameter, ...]:
-        """Lift a typed variable list, checking its types and that names are distinct."""
+    def parameters(
+        self, node: SList, where: str, start: int = 0, distinct: bool = True
+    ) -> tuple[Parameter, ...]:
+        """Lift a typed variable list, checking its types and (if ``distinct``) that names
+        differ; a predicate's declaration may repeat a name (IPC logistics00: ``(in ?obj
+        ?obj)``), VAL accepts it."""
         params: list[Parameter] = []
         seen: set[str] = set()
         for name, tags, _ in self.check.typed_list(node, start, "variable (?x)", variables=True):
             self.check_types(tags, f"{where}: variable {name} has")
-            if name in seen:
+            if distinct and name in seen:
                 raise self.check.semantic(f"{where}: duplicate parameter names ({name})")
             seen.add(name)
             params.append(Parameter(name, tags))

@@ -162,7 +162,7 @@ class _Builder:
 
     def _signature(self, decl: SList, what: str) -> tuple[str, tuple[tuple[str, ...], ...]]:
         pname = self.check.expect_name(decl, 0, f"a {what} name")
-        params = self.reader.parameters(decl, f"{what} {pname!r}", start=1)
+        params = self.reader.parameters(decl, f"{what} {pname!r}", start=1, distinct=False)
         return pname, tuple(p.types for p in params)
 
     def predicates(self, sec: SList) -> None:

@@ -1,0 +1,5 @@
+(define (problem formulas-1) (:domain formulas)
+  (:objects r1 r2 r3 - room b1 - ball)
+  (:init (robot r1) (at b1 r2) (lit r3))
+  (:goal (and (done) (forall (?r - room) (lit ?r)) (exists (?b - ball) (at ?b r2))
+              (not (and (robot r1) (robot r3))))))

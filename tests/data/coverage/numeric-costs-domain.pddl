@@ -1,0 +1,10 @@
+; static numeric action costs: (increase (total-cost) (road-length ?a ?b)), values from init
+(define (domain roads)
+  (:requirements :typing :action-costs)
+  (:types place)
+  (:predicates (at ?p - place) (road ?a ?b - place))
+  (:functions (road-length ?a ?b - place) - number (total-cost) - number)
+  (:action drive :parameters (?a ?b - place)
+    :precondition (and (at ?a) (road ?a ?b))
+    :effect (and (not (at ?a)) (at ?b) (increase (total-cost) (road-length ?a ?b))))
+  (:action wait :parameters () :precondition (and) :effect (and)))

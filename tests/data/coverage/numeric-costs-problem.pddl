@@ -1,0 +1,7 @@
+(define (problem roads-1) (:domain roads)
+  (:objects x y z - place)
+  (:init (at x) (road x y) (road y z) (road x z)
+         (= (road-length x y) 3) (= (road-length y z) 4) (= (road-length x z) 10)
+         (= (total-cost) 0))
+  (:goal (at z))
+  (:metric minimize (total-cost)))

@@ -1,0 +1,10 @@
+; (in)equality inside a conditional effect
+(define (domain when-eq)
+  (:requirements :typing :conditional-effects :equality)
+  (:types spot)
+  (:predicates (marked ?s - spot) (home ?s - spot))
+  (:action mark :parameters (?s ?t - spot)
+    :precondition (and)
+    :effect (and (marked ?s)
+                 (when (= ?s ?t) (home ?s))
+                 (when (not (= ?s ?t)) (not (home ?t))))))
