@@ -127,3 +127,14 @@ def test_validate_output_does_not_depend_on_hash_seed(domain: str, problem: str,
     assert len(results) == 1, results
     code = next(iter(results))[0]
     assert code == (0 if domain.startswith("costs") else 2)
+
+
+def test_reference_reader_leaves_tracebacklimit_alone() -> None:
+    """The pddl library sets sys.tracebacklimit on a parse error; the reference reader undoes it."""
+    from nsplan.errors import PDDLError
+    from nsplan.pddl.reference import load_task_reference
+
+    before = (hasattr(sys, "tracebacklimit"), getattr(sys, "tracebacklimit", None))
+    with pytest.raises(PDDLError):
+        load_task_reference(CASES / "undeclared-constant-domain.pddl", CASES / "dup-problem.pddl")
+    assert (hasattr(sys, "tracebacklimit"), getattr(sys, "tracebacklimit", None)) == before

@@ -1,4 +1,7 @@
-"""Parse PDDL text with the ``pddl`` library, turning its errors into nsplan's typed errors.
+"""Parse PDDL text with the ``pddl`` library (the reference reader), with nsplan's typed errors.
+
+nsplan's own reader is ``nsplan.pddl.sexpr``; this module serves ``nsplan.pddl.reference``
+(differential tests) and ``read_text``.
 
 The library reports syntax errors through lark exceptions and semantic ones through its own
 exception classes (sometimes wrapped in lark's ``VisitError``); callers of nsplan see only
@@ -8,6 +11,7 @@ exception classes (sometimes wrapped in lark's ``VisitError``); callers of nspla
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 
 import lark
@@ -56,6 +60,10 @@ def _parse(parser: object, text: str, source: str | Path | None, what: str) -> o
     text = text.translate(_ASCII_LOWER)
     if not text.strip():
         raise PDDLSyntaxError(f"empty {what} file", source, 1, 1, ("(define ...)",))
+    # The library sets sys.tracebacklimit = 0 when it raises; put it back whatever happens
+    # (STYLE.md: no interpreter tweaks), so that no later traceback is silently cut.
+    had_limit = hasattr(sys, "tracebacklimit")
+    limit = getattr(sys, "tracebacklimit", None)
     try:
         return parser(text)  # type: ignore[operator]
     except lark.exceptions.VisitError as exc:
@@ -64,6 +72,13 @@ def _parse(parser: object, text: str, source: str | Path | None, what: str) -> o
         raise _syntax(exc, text, source) from exc
     except (PDDLParsingError, PDDLValidationError, ValueError, KeyError, RuntimeError) as exc:
         raise _semantic(exc, source, what) from exc
+    except lark.exceptions.LarkError as exc:  # e.g. ParseError "Constant 'wrench' not defined"
+        raise _semantic(exc, source, what) from exc
+    finally:
+        if had_limit:
+            sys.tracebacklimit = limit
+        elif hasattr(sys, "tracebacklimit"):
+            del sys.tracebacklimit
 
 
 def _syntax(
