@@ -156,3 +156,24 @@ def test_typed_objects_and_hierarchy() -> None:
     assert task.is_of_type("truck1", ["vehicle"]) and task.is_of_type("truck1", ["physobj"])
     assert not task.is_of_type("truck1", ["package"])
     assert set(task.objects_of_type["place"]) == {"apt1", "apt2", "pos1", "pos2"}
+
+
+def test_syntax_error_after_the_init_is_located() -> None:
+    """An error in the goal is reported at its line and column even though the (already
+    lifted) init was dropped from the parse tree to save memory."""
+    problem = (
+        "(define (problem p) (:domain blocks)\n"
+        "  (:objects a b) (:init (clear a) (clear b) (handempty))\n"
+        "  (:goal (forall (?x -) (clear ?x))))\n"
+    )
+    domain = BW_DOMAIN.replace(":requirements :strips", ":requirements :strips :adl")
+    with pytest.raises(PDDLSyntaxError) as info:
+        parse_task(domain, problem)
+    assert (info.value.line, info.value.column) == (3, 23)
+
+
+def test_unbalanced_problem_reports_line_and_column() -> None:
+    """A problem with one ')' too many names the token after the end."""
+    with pytest.raises(PDDLSyntaxError) as info:
+        parse_task(BW_DOMAIN, BW_P01 + ")\n")
+    assert info.value.line is not None and "unexpected ')'" in str(info.value)

@@ -138,6 +138,8 @@ class _Facts:
                     )
                 row.append(fits[tags])
             self.allowed[pred] = tuple(row)
+        self._names = {n: n for n in objects}
+        self._preds = {p: (p, a, all(ok is None for ok in a)) for p, a in self.allowed.items()}
 
     def atom_of(self, pname: str, args: tuple[str, ...], where: str) -> Atom:
         """Check one ground atom and return it."""
@@ -165,6 +167,25 @@ class _Facts:
                 )
         return (pname, args)
 
+    def fast_atom(self, fact: SList) -> Atom | None:
+        """Return ``fact`` as a checked atom, or None to take the careful path (which names
+        what is wrong). Canonical strings: ``json.loads`` makes a new string per token and
+        atoms keep the objects' own, so the parse tree's strings can be freed."""
+        entry = self._preds.get(fact[0]) if isinstance(fact[0], str) else None
+        if entry is None or len(fact) != len(entry[1]) + 1:
+            return None
+        try:
+            args = tuple([self._names[a] for a in fact[1:]])
+        except (KeyError, TypeError):
+            return None
+        if entry[2]:
+            return (entry[0], args)
+        objects = self.objects
+        for a, ok in zip(args, entry[1], strict=True):
+            if ok is not None and objects[a] not in ok:
+                return None
+        return (entry[0], args)
+
     def goal_literals(self, node: Node) -> tuple[list[Literal], list[Node]]:
         """Split a goal into its plain literals (checked here, fast) and the other parts.
 
@@ -175,54 +196,45 @@ class _Facts:
         )
         literals: list[Literal] = []
         others: list[Node] = []
-        preds = self.allowed
+        fast = self.fast_atom
         for part in parts:
-            positive = True
-            atom_node = part
-            if isinstance(part, list) and len(part) == 2 and part[0] == "not":
-                positive, atom_node = False, part[1]
-            if (
-                isinstance(atom_node, list)
-                and atom_node
-                and atom_node[0] in preds
-                and all(isinstance(a, str) and a[0] != "?" for a in atom_node)
-            ):
-                if not positive:
-                    self.check.require(
-                        ":negative-preconditions", f"goal: negative condition {node_text(part)}"
-                    )
-                args = tuple(str(a) for a in atom_node[1:])
-                literals.append(Literal(self.atom_of(str(atom_node[0]), args, "goal"), positive))
-            else:
+            if not isinstance(part, list) or not part:
                 others.append(part)
+                continue
+            positive = part[0] != "not" or len(part) != 2 or not isinstance(part[1], list)
+            atom_node = part if positive else part[1]
+            if not atom_node:
+                others.append(part)
+                continue
+            found = fast(atom_node)
+            if found is None:
+                if atom_node[0] not in self._preds or any(
+                    not isinstance(a, str) or a[0] == "?" for a in atom_node
+                ):
+                    others.append(part)
+                    continue
+                found = self.atom_of(atom_node[0], tuple(atom_node[1:]), "goal")
+            if not positive:
+                self.check.require(
+                    ":negative-preconditions", f"goal: negative condition {node_text(part)}"
+                )
+            literals.append(Literal(found, positive))
         return literals, others
 
     def init(self, sec: SList, init: list[Atom], numeric: dict[Atom, int]) -> None:
         """Read ``(:init ...)``: atoms, and ``(= (f args) value)`` function values."""
         allowed_of = self.allowed
-        objects = self.objects
-        # Canonical strings: json.loads makes a new string per token; facts keep these
-        # instead, so that the parse tree's strings are freed and memory stays linear.
-        names = {n: n for n in objects}
-        preds = {p: (p, a, all(ok is None for ok in a)) for p, a in allowed_of.items()}
+        fast = self.fast_atom
         add = init.append
         for i in range(1, len(sec)):
             fact = sec[i]
             if not isinstance(fact, list) or not fact:
                 raise self.check.syntax(sec, i, repr(node_text(fact)), ("a fact (predicate ...)",))
+            found = fast(fact)
+            if found is not None:
+                add(found)
+                continue
             pname = fact[0]
-            entry = preds.get(pname) if isinstance(pname, str) else None
-            if entry is not None and len(fact) == len(entry[1]) + 1:
-                try:
-                    args = tuple([names[a] for a in fact[1:]])
-                except (KeyError, TypeError):
-                    pass
-                else:
-                    if entry[2] or all(
-                        ok is None or objects[a] in ok for a, ok in zip(args, entry[1], strict=True)
-                    ):
-                        add((entry[0], args))
-                        continue
             args = tuple(fact[1:])
             if pname == "=":
                 self._value(fact, numeric)

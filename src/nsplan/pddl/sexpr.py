@@ -48,7 +48,7 @@ class Source:
         self.root: SList = []
         # Lists whose children a lifter has already used and dropped (to free memory), by id,
         # with the number of tokens they held: positions after them stay right.
-        self.consumed: dict[int, tuple[SList, int]] = {}
+        self.consumed: dict[int, tuple[SList, int]] = {}  # id -> (list, children kept)
         self._offsets: list[int] | None = None
 
     def position(self, tok: int) -> tuple[int, int]:
@@ -77,12 +77,14 @@ class Source:
         Walks the tree from the root, counting tokens, until it meets ``node`` itself.
         """
         count = 0
+        opened: dict[int, int] = {}
         stack: list[tuple[SList, int]] = [(self.root, 0)]
         while stack:
             lst, i = stack.pop()
             if i == 0:
                 if lst is node and index < 0:
                     return count
+                opened[id(lst)] = count
                 count += 1  # '('
             if lst is node and i == index:
                 return count
@@ -96,25 +98,33 @@ class Source:
             else:
                 dropped = self.consumed.get(id(lst))
                 if dropped is not None and dropped[0] is lst:
-                    count += dropped[1]
+                    count = self._closing(opened[id(lst)])
                 if lst is node:
                     return count  # past the last child: the ')'
                 count += 1  # ')'
         return count
 
     def consume(self, node: SList, keep: int) -> None:
-        """Drop ``node``'s children from ``keep`` on (already lifted), remembering their size."""
-        count = 0
-        todo = list(node[keep:])
-        while todo:
-            item = todo.pop()
-            if isinstance(item, list):
-                count += 2
-                todo.extend(item)
-            else:
-                count += 1
-        self.consumed[id(node)] = (node, count)
+        """Drop ``node``'s children from ``keep`` on (already lifted, to free memory).
+
+        Positions after it stay right: on an error, ``child_token`` finds the list's closing
+        parenthesis in the text instead of counting the dropped children.
+        """
+        self.consumed[id(node)] = (node, keep)
         del node[keep:]
+
+    def _closing(self, open_tok: int) -> int:
+        """Return the index of the token closing the ``(`` at ``open_tok`` (error path only)."""
+        tokens = [m.group(1) for m in _TOKEN.finditer(self.text) if m.group(1)]
+        depth = 0
+        for i in range(open_tok, len(tokens)):
+            if tokens[i] == "(":
+                depth += 1
+            elif tokens[i] == ")":
+                depth -= 1
+                if depth == 0:
+                    return i
+        return len(tokens)
 
 
 def parse_sexpr(
