@@ -138,3 +138,13 @@ def test_reference_reader_leaves_tracebacklimit_alone() -> None:
     with pytest.raises(PDDLError):
         load_task_reference(CASES / "undeclared-constant-domain.pddl", CASES / "dup-problem.pddl")
     assert (hasattr(sys, "tracebacklimit"), getattr(sys, "tracebacklimit", None)) == before
+
+
+def test_unsupported_section_after_a_bad_action_is_reported_second() -> None:
+    """A :derived section after an action with an unsupported effect: the action is named."""
+    from nsplan.pddl import parse_domain
+
+    text = (CASES / "two-errors-domain.pddl").read_text().rstrip()[:-1]
+    text += "\n  (:derived (q) (p)))\n"
+    with pytest.raises(UnsupportedPDDLError, match="'zeta'"):
+        parse_domain(text)

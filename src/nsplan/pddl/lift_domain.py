@@ -54,9 +54,7 @@ def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
     for i in range(2, len(root)):
         sec = check.expect_list(root[i], root, i, "a domain section")
         key = sec[0] if sec else ")"
-        if key in _UNSUPPORTED_SECTIONS:
-            raise check.unsupported(f"{_UNSUPPORTED_SECTIONS[str(key)]} is not supported")
-        if key not in (
+        if key not in _UNSUPPORTED_SECTIONS and key not in (
             ":requirements",
             ":types",
             ":constants",
@@ -82,9 +80,11 @@ def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
             builder.predicates(sec)
         elif key == ":functions":
             builder.functions(sec)
-    for _, sec in sections:
+    for _, sec in sections:  # actions and refused sections in file order
         if sec[0] == ":action":
             builder.action(sec)
+        elif sec[0] in _UNSUPPORTED_SECTIONS:
+            raise check.unsupported(f"{_UNSUPPORTED_SECTIONS[str(sec[0])]} is not supported")
     parents = {t: tuple(p) for t, p in builder.parents.items()}
     return Domain(
         name=name,
