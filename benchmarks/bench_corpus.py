@@ -34,7 +34,7 @@ from nsplan.planners import Budget, make_planner
 def find_pairs(folder: Path, limit: int) -> list[tuple[Path, Path]]:
     """Return the first ``limit`` (domain, problem) pairs of a domain folder."""
     files = sorted(p for p in folder.iterdir() if p.suffix == ".pddl")
-    problems = [p for p in files if "domain" not in p.name]
+    problems = [p for p in files if "domain" not in p.name and not _is_domain(p)]
     pairs = []
     for prob in problems:
         stem = prob.stem
@@ -54,6 +54,13 @@ def find_pairs(folder: Path, limit: int) -> list[tuple[Path, Path]]:
         if len(pairs) >= limit:
             break
     return pairs
+
+
+def _is_domain(path: Path) -> bool:
+    """Tell whether a file is a domain whatever its name (elevators-00-adl's m10-strips.pddl)."""
+    head = path.read_text(encoding="utf-8", errors="replace")[:4000].lower()
+    head = re.sub(r";[^\n]*", "", head)
+    return re.search(r"\(\s*define\s*\(\s*domain\b", head) is not None
 
 
 def find_val() -> str | None:

@@ -177,3 +177,10 @@ def test_unbalanced_problem_reports_line_and_column() -> None:
     with pytest.raises(PDDLSyntaxError) as info:
         parse_task(BW_DOMAIN, BW_P01 + ")\n")
     assert info.value.line is not None and "unexpected ')'" in str(info.value)
+
+
+def test_dash_glued_to_a_type_is_read_as_a_type() -> None:
+    """`?c -compressor` (IPC fridge) reads as `?c - compressor`, as VAL reads it."""
+    domain = LOG.replace("(in ?pkg - package ?veh - vehicle)", "(in ?pkg -package ?veh - vehicle)")
+    assert domain != LOG
+    assert parse_task(domain, LOG_P01).predicates["in"] == (("package",), ("vehicle",))

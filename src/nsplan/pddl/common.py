@@ -132,6 +132,12 @@ class Checker:
                 pending = []
                 i += 2
                 continue
+            if isinstance(item, str) and len(item) > 1 and item[0] == "-" and pending:
+                # `?c -compressor` (IPC fridge): VAL reads it as `?c - compressor`
+                out.extend((n, (item[1:],), j) for n, j in pending)
+                pending = []
+                i += 1
+                continue
             if not isinstance(item, str) or (item[0] == "?") is not variables or item[0] == ":":
                 found = "'('" if isinstance(item, list) else repr(item)
                 raise self.syntax(node, i, found, (f"a {what}", "'-'", "')'"))
