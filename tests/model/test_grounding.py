@@ -9,7 +9,7 @@ import pytest
 
 from nsplan.errors import GroundingError, InapplicableActionError
 from nsplan.model import GroundAction, Task
-from support import fixture_task
+from support import DATA, fixture_task
 
 
 def _brute_force(task: Task) -> set[GroundAction]:
@@ -103,3 +103,16 @@ def test_subproblem_grounding_equals_fresh_grounding() -> None:
     assert sub._grounding["static"] is task._grounding["static"]
     other = task.with_problem(init=state - {("in-city", ("pos1", "city1"))}, name="changed")
     assert other.ground_all() == parse_task(task.domain_pddl, other.problem_pddl()).ground_all()
+
+
+def test_problems_with_the_same_objects_share_the_domains_grounding_memo() -> None:
+    """Two problems parsed against one Domain with the same objects share grounding work;
+    other objects get their own memo."""
+    from nsplan.pddl import load_domain, parse_problem
+
+    domain = load_domain(DATA / "blocksworld" / "domain.pddl")
+    text = (DATA / "blocksworld" / "p01.pddl").read_text()
+    first, second = parse_problem(domain, text), parse_problem(domain, text)
+    assert first.ground("pick-up", ("a",)) is second.ground("pick-up", ("a",))
+    other = parse_problem(domain, (DATA / "blocksworld" / "p02.pddl").read_text())
+    assert other._grounding is not first._grounding or other.objects == first.objects
