@@ -11,9 +11,9 @@ from pathlib import Path
 
 from nsplan.model.domain import Domain
 from nsplan.model.task import Task
+from nsplan.pddl.files import read_text
 from nsplan.pddl.lift_domain import lift_domain
 from nsplan.pddl.lift_problem import lift_problem
-from nsplan.pddl.reader import read_text
 from nsplan.pddl.sexpr import parse_sexpr
 from nsplan.pddl.writer import render_problem, write_problem
 

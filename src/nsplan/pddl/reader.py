@@ -1,7 +1,7 @@
 """Parse PDDL text with the ``pddl`` library (the reference reader), with nsplan's typed errors.
 
 nsplan's own reader is ``nsplan.pddl.sexpr``; this module serves ``nsplan.pddl.reference``
-(differential tests) and ``read_text``.
+(differential tests).
 
 The library reports syntax errors through lark exceptions and semantic ones through its own
 exception classes (sometimes wrapped in lark's ``VisitError``); callers of nsplan see only
@@ -32,16 +32,6 @@ _TERMINAL_WORDS = {
     "VARIABLE": "a variable (?x)",
     "$END": "end of text",
 }
-
-
-def read_text(path: str | Path) -> str:
-    """Read a PDDL or plan file, naming the file in the error when it cannot be read."""
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise PDDLSemanticError("file not found", path) from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PDDLSemanticError(f"cannot read file: {exc}", path) from exc
 
 
 def parse_domain_text(text: str, source: str | Path | None = None) -> Domain:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from nsplan.model.task import Task
 from nsplan.pddl import parse_domain, parse_problem
-from nsplan.pddl.reader import parse_domain_text, parse_problem_text, read_text
+from nsplan.pddl.files import read_text
+from nsplan.pddl.reader import parse_domain_text, parse_problem_text
 
 __all__ = ["load_task_reference", "parse_task_reference"]
 
