@@ -1,0 +1,240 @@
+"""What a sweep runs: domains, sizes, problems per size, methods, model and limits.
+
+A sweep is the paper's experiment (Fig. 3) for any model: every (domain, n, problem index,
+method) is one *work item*. Problems come from the seeded generators of ``nsplan.domains``,
+so two runs of the same command plan the same problems. The configuration splits in two:
+
+* the *item set* (domains, sizes, problem count, methods), which may grow between runs of
+  one run directory (a superset resumes and extends), and
+* the *item configuration* (model spec, seed, limits), which shapes every record: a record
+  is only comparable with records of the same item configuration, so a run directory refuses
+  a command whose item configuration differs (``config_hash`` is part of every record).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from nsplan.bench.methods import MethodSpec, parse_methods
+from nsplan.domains import domain_names, get_domain, paper_domains
+from nsplan.errors import ConfigError
+
+__all__ = ["PRESETS", "BenchConfig", "WorkItem", "parse_n_range"]
+
+#: The paper's sweep: its three domains at their sizes, 30 problems each, and its methods.
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "domains": tuple(d.name for d in paper_domains()),
+        "ns": None,  # each domain's own sweep sizes (Blocksworld-new from n = 3)
+        "problems": 30,
+        "methods": ("cot,fd,symbolic,mcts:ns=3,mcts:ns=4,mcts:ns=5,mcts-nodecomp:ns=5"),
+    },
+}
+
+#: Largest n a sweep accepts; the generators have no bound, a sweep must.
+MAX_N = 200
+MAX_PROBLEMS = 10_000
+
+
+def parse_n_range(text: str) -> tuple[int, ...]:
+    """Parse ``2..10``, ``3,5,7`` or ``4`` (ranges and lists may mix: ``2..4,8``)."""
+    ns: set[int] = set()
+    for part in text.split(","):
+        part = part.strip()
+        m = re.fullmatch(r"(\d+)\s*(?:\.\.|-)\s*(\d+)", part)
+        if m:
+            lo, hi = int(m.group(1)), int(m.group(2))
+            if lo > hi:
+                raise ConfigError(f"bad --n range {part!r}: {lo} > {hi}")
+            ns.update(range(lo, hi + 1))
+        elif part.isdigit():
+            ns.add(int(part))
+        else:
+            raise ConfigError(f"bad --n value {part!r}: use e.g. 2..10, 3,5,7 or 4")
+    if not ns or min(ns) < 1 or max(ns) > MAX_N:
+        raise ConfigError(f"--n values must lie in 1..{MAX_N}, got {text!r}")
+    return tuple(sorted(ns))
+
+
+@dataclass(frozen=True, slots=True)
+class WorkItem:
+    """One planning run: a generated problem and a method, under the item configuration."""
+
+    domain: str
+    n: int
+    index: int
+    method: MethodSpec
+    seed: int
+    llm: str | None
+    time_limit_s: float | None
+    memory_mb: int | None
+    cache: str | None
+    cache_mode: str
+    config_hash: str
+
+    @property
+    def key(self) -> str:
+        """Return the record key: stable, readable, unique within a run directory."""
+        return f"{self.domain}/n{self.n:02d}/i{self.index:03d}/{self.method.label}"
+
+    def to_record(self) -> dict[str, Any]:
+        """Return the JSON form sent to a worker process."""
+        return {
+            "domain": self.domain,
+            "n": self.n,
+            "index": self.index,
+            "method": self.method.label,
+            "seed": self.seed,
+            "llm": self.llm,
+            "time_limit_s": self.time_limit_s,
+            "memory_mb": self.memory_mb,
+            "cache": self.cache,
+            "cache_mode": self.cache_mode,
+            "config_hash": self.config_hash,
+        }
+
+    @classmethod
+    def from_record(cls, data: dict[str, Any]) -> WorkItem:
+        """Rebuild an item from ``to_record`` output."""
+        return cls(
+            domain=str(data["domain"]),
+            n=int(data["n"]),
+            index=int(data["index"]),
+            method=MethodSpec.parse(str(data["method"])),
+            seed=int(data["seed"]),
+            llm=data["llm"],
+            time_limit_s=data["time_limit_s"],
+            memory_mb=data["memory_mb"],
+            cache=data["cache"],
+            cache_mode=str(data["cache_mode"]),
+            config_hash=str(data["config_hash"]),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class BenchConfig:
+    """A whole sweep; ``ns`` None means each domain's own sweep sizes."""
+
+    domains: tuple[str, ...]
+    ns: tuple[int, ...] | None
+    problems: int
+    methods: tuple[MethodSpec, ...]
+    llm: str | None = None
+    seed: int = 0
+    time_limit_s: float | None = 120.0
+    memory_mb: int | None = 4096
+    cache: str | None = None
+    cache_mode: str = "rw"
+
+    def __post_init__(self) -> None:
+        known = domain_names()
+        for name in self.domains:
+            if name not in known:
+                raise ConfigError(f"unknown domain {name!r}; known: {', '.join(known)}")
+        if not self.domains:
+            raise ConfigError("a sweep needs at least one domain")
+        if not self.methods:
+            raise ConfigError("a sweep needs at least one method")
+        if not 1 <= self.problems <= MAX_PROBLEMS:
+            raise ConfigError(f"--problems must lie in 1..{MAX_PROBLEMS}, got {self.problems}")
+        if self.time_limit_s is not None and not (
+            math.isfinite(self.time_limit_s) and 0 < self.time_limit_s <= 86_400
+        ):
+            raise ConfigError(f"--time-limit must lie in (0, 86400] s, got {self.time_limit_s}")
+        if self.memory_mb is not None and not 64 <= self.memory_mb <= 1_048_576:
+            raise ConfigError(f"--memory-limit must lie in 64..1048576 MB, got {self.memory_mb}")
+        if self.seed < 0:
+            raise ConfigError(f"--seed must be >= 0, got {self.seed}")
+        if self.cache_mode not in ("rw", "replay", "off"):
+            raise ConfigError(f"--cache-mode must be rw, replay or off, not {self.cache_mode!r}")
+
+    @classmethod
+    def build(
+        cls,
+        *,
+        domains: str | None,
+        ns: str | None,
+        problems: int | None,
+        methods: str | None,
+        preset: str | None = None,
+        **rest: Any,
+    ) -> BenchConfig:
+        """Build from command-line strings; a preset fills what is not given."""
+        base: dict[str, Any] = {}
+        if preset is not None:
+            if preset not in PRESETS:
+                raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
+            base = dict(PRESETS[preset])
+        dom_text = domains if domains is not None else ",".join(base.get("domains", ()))
+        method_text = methods if methods is not None else base.get("methods")
+        if not dom_text:
+            raise ConfigError("name the domains (--domains a,b) or a preset (--preset paper)")
+        if not method_text:
+            raise ConfigError("name the methods (--methods fd,symbolic) or a preset")
+        return cls(
+            domains=tuple(d.strip() for d in dom_text.split(",") if d.strip()),
+            ns=parse_n_range(ns) if ns is not None else base.get("ns"),
+            problems=problems if problems is not None else int(base.get("problems", 1)),
+            methods=parse_methods(method_text),
+            **rest,
+        )
+
+    def item_config(self) -> dict[str, Any]:
+        """Return what shapes every record (not which items exist)."""
+        return {
+            "llm": self.llm,
+            "seed": self.seed,
+            "time_limit_s": self.time_limit_s,
+            "memory_mb": self.memory_mb,
+        }
+
+    @property
+    def config_hash(self) -> str:
+        """Hash the item configuration: records with the same hash are comparable."""
+        text = json.dumps(self.item_config(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def sizes(self, domain: str) -> tuple[int, ...]:
+        """Return the sizes swept for ``domain`` (those its generator accepts)."""
+        d = get_domain(domain)
+        ns = self.ns if self.ns is not None else d.sweep_ns
+        return tuple(n for n in ns if n >= d.min_n)
+
+    def items(self) -> tuple[WorkItem, ...]:
+        """Return every work item, in a fixed order: domain, n, problem, method."""
+        h = self.config_hash
+        return tuple(
+            WorkItem(
+                domain=dom,
+                n=n,
+                index=i,
+                method=m,
+                seed=self.seed,
+                llm=self.llm,
+                time_limit_s=self.time_limit_s,
+                memory_mb=self.memory_mb,
+                cache=self.cache,
+                cache_mode=self.cache_mode,
+                config_hash=h,
+            )
+            for dom in self.domains
+            for n in self.sizes(dom)
+            for i in range(self.problems)
+            for m in self.methods
+        )
+
+    def to_record(self) -> dict[str, Any]:
+        """Return the JSON form written to RUNDIR/run.json."""
+        return {
+            "domains": list(self.domains),
+            "ns": list(self.ns) if self.ns is not None else None,
+            "problems": self.problems,
+            "methods": [m.label for m in self.methods],
+            **self.item_config(),
+            "config_hash": self.config_hash,
+        }

@@ -1,0 +1,99 @@
+"""Method specs of a sweep: ``name[:key=value,...]``, e.g. ``mcts:ns=3`` or ``fd:alias=lama-first``.
+
+A spec names one entry of the pipeline's method registry (``nsplan.pipeline.make_method``)
+and its parameters. Its *label* is the canonical text (parameters sorted), used as the
+method's name in records, tables and figures, so ``mcts:ns=3`` and ``mcts: ns=3`` are one
+method.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from nsplan.errors import ConfigError
+
+if TYPE_CHECKING:
+    from nsplan.llm import LanguageModel
+    from nsplan.planners import Planner
+
+__all__ = ["MethodSpec", "build_planner", "check_methods", "parse_methods"]
+
+_NAME = re.compile(r"[a-z][a-z0-9-]*")
+_VALUE = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+@dataclass(frozen=True, slots=True)
+class MethodSpec:
+    """A method name and its parameters (sorted by key)."""
+
+    name: str
+    params: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def parse(cls, text: str) -> MethodSpec:
+        """Parse one spec; names and values are checked here, meaning by the registry."""
+        text = text.strip()
+        name, _, rest = text.partition(":")
+        name = name.strip()
+        if not _NAME.fullmatch(name):
+            raise ConfigError(f"bad method {text!r}: a name like fd, symbolic or mcts:ns=5")
+        params: dict[str, str] = {}
+        for part in filter(None, (p.strip() for p in rest.split(";" if ";" in rest else ","))):
+            key, eq, value = part.partition("=")
+            key, value = key.strip(), value.strip()
+            if not eq or not _NAME.fullmatch(key) or not _VALUE.fullmatch(value):
+                raise ConfigError(f"bad parameter {part!r} in method {text!r}: use key=value")
+            if key in params:
+                raise ConfigError(f"parameter {key!r} given twice in method {text!r}")
+            params[key] = value
+        return cls(name, tuple(sorted(params.items())))
+
+    @property
+    def label(self) -> str:
+        """Return the canonical text of this spec."""
+        if not self.params:
+            return self.name
+        return self.name + ":" + ",".join(f"{k}={v}" for k, v in self.params)
+
+
+def parse_methods(text: str) -> tuple[MethodSpec, ...]:
+    """Parse a comma-separated list of specs; parameters of one spec are joined by ``;``.
+
+    ``mcts:ns=3,mcts:ns=4`` is two methods, because a part without ``:`` that looks like
+    ``key=value`` continues the previous spec's parameters (``mcts:ns=3,iterations=50``).
+    """
+    specs: list[str] = []
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        if "=" in part and ":" not in part and specs:
+            specs[-1] += ";" + part if ":" in specs[-1] else ":" + part
+        else:
+            specs.append(part)
+    parsed = tuple(MethodSpec.parse(s.replace(";", ",")) for s in specs)
+    seen: set[str] = set()
+    for spec in parsed:
+        if spec.label in seen:
+            raise ConfigError(f"method {spec.label!r} is listed twice")
+        seen.add(spec.label)
+    if not parsed:
+        raise ConfigError("no methods given")
+    return parsed
+
+
+def check_methods(specs: tuple[MethodSpec, ...]) -> None:
+    """Raise ConfigError naming the valid methods when a spec's name is not registered."""
+    from nsplan.pipeline import METHODS
+
+    for spec in specs:
+        if spec.name not in METHODS:
+            raise ConfigError(f"unknown method {spec.name!r}; known: {', '.join(sorted(METHODS))}")
+
+
+def build_planner(spec: MethodSpec, model: LanguageModel | None, seed: int) -> Planner:
+    """Build the planner a spec names through the pipeline's registry."""
+    from nsplan.pipeline import make_method
+
+    return make_method(spec.label, model=model, seed=seed)
