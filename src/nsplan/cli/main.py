@@ -33,6 +33,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "llm": ("nsplan.cli.llm_cmd", "register"),
     "robot-program": ("nsplan.cli.robot_cmd", "register"),
     "simulate": ("nsplan.cli.robot_cmd", "register_simulate"),
+    "bench": ("nsplan.cli.bench_cmd", "register"),
+    "report": ("nsplan.cli.bench_cmd", "register_report"),
 }
 
 EPILOG = (
