@@ -23,6 +23,7 @@ from nsplan.bench.methods import build_planner
 
 if TYPE_CHECKING:
     from nsplan.llm import LanguageModel
+    from nsplan.model import Domain
     from nsplan.planners import Planner
 
 __all__ = ["WorkContext", "failure_record", "run_item"]
@@ -44,6 +45,15 @@ class WorkContext:
     _model: LanguageModel | None = None
     _model_spec: tuple[str | None, str | None, str] | None = None
     _planners: dict[str, Planner] = field(default_factory=dict)
+    _domains: dict[str, Domain] = field(default_factory=dict)
+
+    def domain(self, name: str, text: str) -> Domain:
+        """Return the parsed domain ``name``: parsed once per worker, problems check against it."""
+        if name not in self._domains:
+            from nsplan.pddl import parse_domain
+
+            self._domains[name] = parse_domain(text)
+        return self._domains[name]
 
     def model(self, item: WorkItem) -> LanguageModel:
         """Return the item's model (cached wrapper when a cache file is given); not loaded yet."""
@@ -117,14 +127,14 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     """Plan one item and return its record; every failure becomes a record, never a raise."""
     from nsplan.domains import get_domain
     from nsplan.model import validate
-    from nsplan.pddl import parse_task
+    from nsplan.pddl import parse_problem
     from nsplan.planners import Budget
 
     start = ctx.clock()
     try:
         domain = get_domain(item.domain)
         problem = domain.generate(item.n, item.seed, item.index)
-        task = parse_task(domain.domain_pddl, problem.problem_pddl)
+        task = parse_problem(ctx.domain(item.domain, domain.domain_pddl), problem.problem_pddl)
         planner = ctx.planner(item)
         budget = Budget(time_s=item.time_limit_s, memory_mb=item.memory_mb)
         result = planner.solve(task, budget)
