@@ -1,0 +1,227 @@
+"""In-context examples: shipped, hand-checked ones for the benchmark domains, built ones else.
+
+A decomposition example is a solved problem with a step-by-step explanation and its
+subgoals (paper III-B's one-shot example). The three paper domains ship one each as package
+data (``examples/<domain>/decomposition.json``), checked by a test: the plan validates and
+every subgoal holds, in order, at a point of the plan. For any other domain an example is
+built from the task itself: its own objects, a start state reached by a seeded random walk
+from the initial state, a goal of atoms a further walk made true, solved by the in-process
+search; subgoals are read off the plan (goal literals in the order they become true for
+good). ``planning_examples`` cuts such solved examples into (state, subgoal, sub-plan)
+triples for the MCTS planner.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+from dataclasses import dataclass
+from importlib import resources
+from typing import TYPE_CHECKING, Any
+
+from nsplan.errors import ConfigError
+from nsplan.model import Literal, Plan, validate
+from nsplan.planners.base import Budget
+
+if TYPE_CHECKING:
+    from nsplan.model import Atom, Task
+
+__all__ = [
+    "DecompositionExample",
+    "PlanExample",
+    "build_example",
+    "decomposition_example",
+    "explain_plan",
+    "load_example",
+    "planning_examples",
+    "subgoals_from_plan",
+]
+
+try:  # the MCTS planner's own type when it is installed; the same fields otherwise
+    from nsplan.mcts import PlanExample
+except ImportError:  # pragma: no cover - depends on which branches are merged
+
+    @dataclass(frozen=True, slots=True)
+    class PlanExample:  # type: ignore[no-redef]
+        """One in-context planning example: a state, a goal, and a plan from that state."""
+
+        state: frozenset[Atom]
+        goal: tuple[Literal, ...]
+        plan: Plan
+
+
+@dataclass(frozen=True, slots=True)
+class DecompositionExample:
+    """A solved problem with its explanation and subgoals (literal strings per subgoal)."""
+
+    problem_pddl: str
+    plan: tuple[str, ...]
+    explanation: str
+    subgoals: tuple[tuple[str, ...], ...]
+    source: str
+
+    def to_record(self) -> dict[str, Any]:
+        """Return the JSON form the example files use."""
+        return {
+            "problem_pddl": self.problem_pddl,
+            "plan": list(self.plan),
+            "explanation": self.explanation,
+            "subgoals": [list(sg) for sg in self.subgoals],
+            "source": self.source,
+        }
+
+
+def load_example(domain_name: str) -> DecompositionExample | None:
+    """Return the shipped example of a benchmark domain (registry name), or None."""
+    ref = resources.files("nsplan.pipeline").joinpath(f"examples/{domain_name}/decomposition.json")
+    try:
+        data = json.loads(ref.read_text("utf-8"))
+    except (FileNotFoundError, OSError):
+        return None
+    return DecompositionExample(
+        problem_pddl=data["problem_pddl"],
+        plan=tuple(data["plan"]),
+        explanation=data["explanation"],
+        subgoals=tuple(tuple(sg) for sg in data["subgoals"]),
+        source=f"shipped:{domain_name}",
+    )
+
+
+def _registry_name(task: Task) -> str | None:
+    from nsplan.domains import DOMAINS
+
+    for name in sorted(DOMAINS):
+        if DOMAINS[name].pddl_domain_name == task.domain_name:
+            return name
+    return None
+
+
+def decomposition_example(task: Task, seed: int = 0) -> DecompositionExample:
+    """Return the shipped example for the task's domain, or build one from the task."""
+    name = _registry_name(task)
+    if name is not None:
+        shipped = load_example(name)
+        if shipped is not None:
+            return shipped
+    return build_example(task, random.Random(seed))
+
+
+def subgoals_from_plan(task: Task, plan: Plan) -> tuple[tuple[Literal, ...], ...]:
+    """Read subgoals off a valid plan: goal literals in the order they become true for good.
+
+    Literals that become true at the same step form one subgoal; each subgoal is
+    cumulative (keeps the ones before), as the agenda's are.
+    """
+    states = [task.init]
+    for step in plan:
+        states.append(task.ground(step.name, step.args).apply(states[-1]))
+    settled: dict[int, list[Literal]] = {}
+    for lit in task.goal:
+        t = len(states) - 1
+        while t > 0 and lit.holds(states[t - 1]):
+            t -= 1
+        if t > 0:
+            settled.setdefault(t, []).append(lit)
+    out: list[tuple[Literal, ...]] = []
+    acc: list[Literal] = []
+    for t in sorted(settled):
+        acc.extend(settled[t])
+        out.append(tuple(acc))
+    return tuple(out) or (tuple(task.goal),)
+
+
+def explain_plan(task: Task, plan: Plan, subgoals: tuple[tuple[Literal, ...], ...]) -> str:
+    """Explain a plan step by step: which subgoal each run of steps reaches, and how.
+
+    The text is derived from the plan, so it is true by construction.
+    """
+    lines: list[str] = []
+    state = task.init
+    remaining = list(subgoals)
+    segment: list[str] = []
+    for step in plan:
+        action = task.ground(step.name, step.args)
+        added = sorted(f"({a[0]} {' '.join(a[1])})".replace(" )", ")") for a in action.add - state)
+        state = action.apply(state)
+        segment.append(f"{step} makes {' '.join(added) if added else 'no new fact'} true")
+        if remaining and all(lit.holds(state) for lit in remaining[0]):
+            done = remaining.pop(0)
+            lines.append(
+                f"To reach {' '.join(str(x) for x in done)}: " + "; then ".join(segment) + "."
+            )
+            segment = []
+    if segment:
+        lines.append("Finally: " + "; then ".join(segment) + ".")
+    return "\n".join(lines)
+
+
+def build_example(
+    task: Task, rng: random.Random, *, walk: int = 6, goal_atoms: int = 3
+) -> DecompositionExample:
+    """Build a small solved example from the task's own objects (see the module doc).
+
+    Raises ConfigError if no example can be built (the walk changes nothing, or the search
+    cannot solve the walked problem in its small budget).
+    """
+    from nsplan.pipeline.search import WeightedAStar
+
+    start = _walk(task, task.init, walk, rng)
+    end = _walk(task, start, walk, rng)
+    fluent = sorted(a for a in end - start if a[0] not in task.static_predicates)
+    if not fluent:
+        raise ConfigError(
+            f"cannot build an example for {task.domain_name}: the walk changed nothing"
+        )
+    chosen = sorted(rng.sample(fluent, min(goal_atoms, len(fluent))))
+    example = task.with_problem(
+        init=start, goal=[Literal(a) for a in chosen], name=f"{task.domain_name}-example"
+    )
+    result = WeightedAStar(weight=float("inf"), max_states=20_000).solve(
+        example, Budget(time_s=5.0)
+    )
+    if result.plan is None or not validate(example, result.plan).valid:
+        raise ConfigError(f"cannot build an example for {task.domain_name}: {result.message}")
+    subgoals = subgoals_from_plan(example, result.plan)
+    return DecompositionExample(
+        problem_pddl=example.problem_pddl(),
+        plan=tuple(str(s) for s in result.plan),
+        explanation=explain_plan(example, result.plan, subgoals),
+        subgoals=tuple(tuple(str(lit) for lit in sg) for sg in subgoals),
+        source="built:random-walk",
+    )
+
+
+def _walk(task: Task, state: frozenset[Atom], steps: int, rng: random.Random) -> frozenset[Atom]:
+    succ = task.successor_generator()
+    for _ in range(steps):
+        options = succ.applicable(state)
+        if not options:
+            break
+        state = rng.choice(options).apply(state)
+    return state
+
+
+def planning_examples(task: Task, k: int = 3, seed: int = 0) -> tuple[PlanExample, ...]:
+    """Return up to ``k`` (state, subgoal, sub-plan) examples for the task's domain.
+
+    Cut from the decomposition example's plan at its subgoals, so each is a sub-problem
+    like the ones the MCTS planner is asked to solve.
+    """
+    from nsplan.pddl import parse_task
+
+    ex = decomposition_example(task, seed)
+    solved = parse_task(task.domain_pddl, ex.problem_pddl)
+    plan = Plan.of(ex.plan)
+    subgoals = subgoals_from_plan(solved, plan)
+    out: list[PlanExample] = []
+    state = solved.init
+    steps: list[Any] = []
+    remaining = list(subgoals)
+    seg_start = state
+    for step in plan:
+        state = solved.ground(step.name, step.args).apply(state)
+        steps.append(step)
+        if remaining and all(lit.holds(state) for lit in remaining[0]):
+            out.append(PlanExample(seg_start, tuple(remaining.pop(0)), Plan(tuple(steps))))
+            steps, seg_start = [], state
+    return tuple(out[:k])

@@ -1,0 +1,406 @@
+"""The neuro-symbolic planner: decompose, plan each subgoal from the reached state, validate.
+
+This is the paper's pipeline after formulation (sections III-B, III-C, IV): a decomposer
+turns the goal into ordered subgoals; the subgoal planner (any ``Planner``: Fast Downward,
+the in-process search, MCTS) solves each sub-problem ``P_i = (s_i, S_{i+1})``; its plan is
+applied to ``s_i`` and the reached state must satisfy the subgoal before it starts the next
+sub-problem. The paper's "multi-level" decomposition is read as: a sub-problem the subgoal
+planner cannot finish within its budget is decomposed again from ``s_i`` (by the
+re-decomposer: the agenda by default) and its parts are solved in turn, up to
+``max_depth`` levels. Success is never the planner's word: the joined plan is validated on
+the original problem.
+
+The whole method is a ``Planner`` itself, so the benchmark harness treats it like Fast
+Downward. Its result carries the stats and details keys of the design contract (see
+``STATS_KEYS`` and ``docs/readme/pipeline.md`` for the trace schema).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from nsplan.errors import NsplanError
+from nsplan.model import Literal, Plan, holds_all, validate
+from nsplan.pipeline.aggregate import eliminate_actions, join_plans, validate_plan
+from nsplan.pipeline.decomposition import Decomposer, Decomposition
+from nsplan.planners import Budget, PlanResult, Status, make_subtask
+
+if TYPE_CHECKING:
+    from nsplan.llm import StageUsage, UsageLedger
+    from nsplan.model import State, Task
+    from nsplan.planners import Planner
+
+__all__ = ["STATS_KEYS", "TRACE_SCHEMA", "NeuroSymbolicPlanner"]
+
+TRACE_SCHEMA = "nsplan.pipeline.trace/1"
+STATS_KEYS = (
+    "subgoals",
+    "time_decomposition_s",
+    "time_planning_s",
+    "time_validation_s",
+    "llm_calls",
+    "prompt_tokens",
+    "completion_tokens",
+    "llm_time_s",
+    "fallback_subgoals",
+    "redecompositions",
+)
+#: Planner statuses after which re-decomposing the sub-problem may help.
+_SPLITTABLE = frozenset(
+    {Status.TIMEOUT, Status.OUT_OF_MEMORY, Status.UNSOLVED_INCOMPLETE, Status.ERROR}
+)
+
+
+@dataclass
+class _Run:
+    """Mutable bookkeeping of one ``solve`` call (never shared between calls)."""
+
+    task: Task
+    deadline: float | None
+    memory_mb: int | None
+    clock: Callable[[], float]
+    subgoals: list[dict[str, Any]] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)
+    decompositions: list[dict[str, Any]] = field(default_factory=list)
+    time_decomposition: float = 0.0
+    time_planning: float = 0.0
+    fallback_subgoals: int = 0
+    redecompositions: int = 0
+    fallbacks: list[str] = field(default_factory=list)
+    failure_stage: str | None = None
+    failure_reason: str | None = None
+
+    def remaining(self) -> float | None:
+        return None if self.deadline is None else self.deadline - self.clock()
+
+    def fail(self, stage: str, reason: str) -> None:
+        if self.failure_stage is None:
+            self.failure_stage, self.failure_reason = stage, reason
+
+
+class NeuroSymbolicPlanner:
+    """Decompose the goal, solve each subgoal with ``subgoal_planner``, join and validate.
+
+    ``subgoal_time_s`` caps each sub-problem's time (default: half of what is left, so a
+    re-decomposition still has time; a sub-problem at the last level gets all of it).
+    ``fallback`` solves a subgoal that the subgoal planner and re-decomposition could not
+    (counted in ``fallback_subgoals`` and named in ``details["fallback"]``, so pure and
+    assisted success stay apart). ``eliminate`` removes redundant steps from the joined plan
+    before validation. ``val`` is a VAL binary whose verdict must agree.
+    """
+
+    def __init__(
+        self,
+        decomposer: Decomposer,
+        subgoal_planner: Planner,
+        *,
+        max_depth: int = 2,
+        redecomposer: Decomposer | None = None,
+        subgoal_time_s: float | None = None,
+        fallback: Planner | None = None,
+        eliminate: bool = True,
+        val: str | None = None,
+        ledger: UsageLedger | None = None,
+        name: str = "symbolic",
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        if max_depth < 0:
+            raise ValueError(f"max_depth must be >= 0, got {max_depth}")
+        if redecomposer is None:
+            from nsplan.pipeline.agenda import AgendaDecomposer
+
+            redecomposer = AgendaDecomposer(clock=clock)
+        self.decomposer = decomposer
+        self.subgoal_planner = subgoal_planner
+        self.redecomposer = redecomposer
+        self._max_depth = max_depth
+        self._subgoal_time_s = subgoal_time_s
+        self._fallback = fallback
+        self._eliminate = eliminate
+        self._val = val
+        self._ledger = ledger
+        self._name = name
+        self._clock = clock
+
+    @property
+    def name(self) -> str:
+        """Return the method's record name."""
+        return self._name
+
+    def solve(self, task: Task, budget: Budget) -> PlanResult:
+        """Plan ``task`` by decomposition within ``budget``; success means a validated plan."""
+        start = self._clock()
+        usage_before = self._ledger.total() if self._ledger is not None else None
+        deadline = None if budget.time_s is None else start + budget.time_s
+        run = _Run(task, deadline, budget.memory_mb, self._clock)
+        decomposition = self._decompose(run, self.decomposer, task.init, task.goal)
+        state: State | None = task.init
+        if decomposition is not None:
+            run.decompositions.append({"depth": 0, **decomposition.to_record()})
+            for subgoal in decomposition.subgoals:
+                assert state is not None
+                state = self._achieve(run, state, subgoal, depth=0, parent=None)
+                if state is None:
+                    break
+        else:
+            state = None
+        t_val = self._clock()
+        plan = join_plans(run.plans)
+        verdict: dict[str, Any] | None = None
+        raw_length = len(plan)
+        if state is not None:
+            if self._eliminate:
+                plan = eliminate_actions(task, plan)
+            verdict = validate_plan(task, plan, self._val)
+            if not verdict["valid"]:
+                run.fail("validation", verdict["describe"])
+        time_validation = self._clock() - t_val
+        valid = verdict is not None and bool(verdict["valid"])
+        stats = self._stats(run, time_validation, usage_before)
+        trace = self._trace(run, task, plan if valid else None, raw_length, verdict, stats)
+        details = {
+            "trace": trace,
+            "failure_stage": None if valid else run.failure_stage,
+            "failure_reason": None if valid else run.failure_reason,
+            "fallback": "; ".join(run.fallbacks) if run.fallbacks else None,
+        }
+        wall = self._clock() - start
+        if valid:
+            return PlanResult(
+                Status.SOLVED_SATISFICING,
+                plan=plan,
+                cost=float(verdict["nsplan"]["cost"]) if verdict else None,
+                wall_time_s=wall,
+                planner_time_s=wall,
+                stats=stats,
+                planner=self._name,
+                config=self._config(),
+                details=details,
+            )
+        status = Status.TIMEOUT if _timed_out(run) else Status.UNSOLVED_INCOMPLETE
+        return PlanResult(
+            status,
+            wall_time_s=wall,
+            planner_time_s=wall,
+            stats=stats,
+            planner=self._name,
+            config=self._config(),
+            message=f"{run.failure_stage}: {run.failure_reason}",
+            details=details,
+        )
+
+    # -- stages -------------------------------------------------------------------------
+    def _decompose(
+        self, run: _Run, decomposer: Decomposer, state: State, goal: tuple[Literal, ...]
+    ) -> Decomposition | None:
+        t0 = self._clock()
+        left = run.remaining()
+        try:
+            if left is not None and left <= 0:
+                raise _OutOfTime()
+            dec = decomposer.decompose(run.task, state, goal, Budget(time_s=left))
+        except _OutOfTime:
+            run.fail("decomposition", "time limit reached before decomposition")
+            return None
+        except NsplanError as exc:
+            run.fail("decomposition", f"{decomposer.name}: {exc}")
+            return None
+        finally:
+            run.time_decomposition += self._clock() - t0
+        if not dec.ok:
+            run.fallbacks.append(f"decomposition ({decomposer.name}): used the undivided goal")
+        return dec
+
+    def _achieve(
+        self, run: _Run, state: State, subgoal: tuple[Literal, ...], depth: int, parent: int | None
+    ) -> State | None:
+        """Reach ``subgoal`` from ``state``; return the reached state, or None on failure."""
+        rec: dict[str, Any] = {
+            "id": len(run.subgoals),
+            "parent": parent,
+            "depth": depth,
+            "goal": [str(lit) for lit in subgoal],
+        }
+        run.subgoals.append(rec)
+        label = f"subgoal {rec['id']} (depth {depth}, {len(subgoal)} literals)"
+        if holds_all(subgoal, state):
+            rec.update(action="skipped", reason="already holds", length=0, plan=[])
+            return state
+        left = run.remaining()
+        if left is not None and left <= 0:
+            rec.update(action="failed", reason="no time left")
+            run.fail("planning", f"{label}: time limit reached before it was planned")
+            return None
+        time_s = left
+        if depth < self._max_depth:
+            cap = self._subgoal_time_s if self._subgoal_time_s is not None else None
+            if cap is None and left is not None:
+                cap = left * 0.5
+            if cap is not None:
+                time_s = cap if time_s is None else min(time_s, cap)
+        result = self._plan(run, self.subgoal_planner, state, subgoal, time_s, rec)
+        if result is not None:
+            return result
+        status = Status(rec["status"])
+        if status in _SPLITTABLE and depth < self._max_depth:
+            dec = self._decompose(run, self.redecomposer, state, subgoal)
+            if dec is not None and len(dec.subgoals) > 1:
+                run.redecompositions += 1
+                run.decompositions.append({"depth": depth + 1, "of": rec["id"], **dec.to_record()})
+                rec["action"] = "redecomposed"
+                current: State | None = state
+                for part in dec.subgoals:
+                    assert current is not None
+                    current = self._achieve(run, current, part, depth + 1, rec["id"])
+                    if current is None:
+                        return None
+                return current
+        if self._fallback is not None and status is not Status.UNSOLVABLE:
+            run.fallback_subgoals += 1
+            run.fallbacks.append(f"{label}: {self._fallback.name}")
+            rec["fallback"] = {"planner": self._fallback.name}
+            sub: dict[str, Any] = {}
+            reached = self._plan(run, self._fallback, state, subgoal, run.remaining(), sub)
+            rec["fallback"].update(sub)
+            if reached is not None:
+                rec["action"] = "fallback"
+                return reached
+        rec["action"] = "failed"
+        run.fail(
+            "planning",
+            f"{label} {' '.join(rec['goal'][:6])}{' ...' if len(subgoal) > 6 else ''}: "
+            f"{rec.get('planner', '?')} {rec['status']}: {rec.get('message', '')}".rstrip(": "),
+        )
+        return None
+
+    def _plan(
+        self,
+        run: _Run,
+        planner: Planner,
+        state: State,
+        subgoal: tuple[Literal, ...],
+        time_s: float | None,
+        rec: dict[str, Any],
+    ) -> State | None:
+        """Call ``planner`` on the sub-problem and check its plan reaches the subgoal."""
+        t0 = self._clock()
+        subtask = make_subtask(
+            run.task, state, subgoal, name=f"{run.task.name}-sg{rec.get('id', 'f')}"
+        )
+        try:
+            result = planner.solve(subtask, Budget(time_s=time_s, memory_mb=run.memory_mb))
+        except NsplanError as exc:
+            result = PlanResult(Status.ERROR, planner=planner.name, message=str(exc))
+        run.time_planning += self._clock() - t0
+        rec.update(
+            planner=result.planner or planner.name,
+            config=result.config,
+            status=result.status.value,
+            time_s=round(self._clock() - t0, 6),
+            message=result.message,
+        )
+        if result.details:
+            rec["details"] = _jsonable(dict(result.details))
+            if result.details.get("fallback"):
+                run.fallback_subgoals += 1
+                run.fallbacks.append(f"subgoal {rec.get('id')}: {result.details['fallback']}")
+        if result.plan is None:
+            return None
+        report = validate(subtask, result.plan)
+        rec["plan"] = [str(s) for s in result.plan]
+        rec["length"] = len(result.plan)
+        if not report.valid:
+            rec["status"] = Status.ERROR.value
+            rec["message"] = f"the sub-plan does not reach the subgoal: {report.describe()}"
+            return None
+        rec["action"] = "planned"
+        run.plans.append(result.plan)
+        return report.final_state
+
+    # -- records ------------------------------------------------------------------------
+    def _stats(
+        self, run: _Run, time_validation: float, before: StageUsage | None
+    ) -> dict[str, int | float]:
+        calls = prompt = completion = 0
+        llm_time = 0.0
+        if self._ledger is not None and before is not None:
+            after = self._ledger.total()
+            calls = after.calls - before.calls
+            prompt = after.prompt_tokens - before.prompt_tokens
+            completion = after.completion_tokens - before.completion_tokens
+            llm_time = after.wall_time_s - before.wall_time_s
+        planned = sum(1 for r in run.subgoals if r.get("action") != "redecomposed")
+        return {
+            "subgoals": planned,
+            "time_decomposition_s": run.time_decomposition,
+            "time_planning_s": run.time_planning,
+            "time_validation_s": time_validation,
+            "llm_calls": calls,
+            "prompt_tokens": prompt,
+            "completion_tokens": completion,
+            "llm_time_s": llm_time,
+            "fallback_subgoals": run.fallback_subgoals,
+            "redecompositions": run.redecompositions,
+        }
+
+    def _trace(
+        self,
+        run: _Run,
+        task: Task,
+        plan: Plan | None,
+        raw_length: int,
+        verdict: dict[str, Any] | None,
+        stats: dict[str, int | float],
+    ) -> dict[str, Any]:
+        return {
+            "schema": TRACE_SCHEMA,
+            "method": self._name,
+            "config": self._config(),
+            "task": task.name,
+            "domain": task.domain_name,
+            "decompositions": run.decompositions,
+            "subgoals": run.subgoals,
+            "aggregation": {
+                "joined_length": raw_length,
+                "eliminated": raw_length - len(plan) if plan is not None else None,
+            },
+            "validation": verdict,
+            "verdict": {
+                "success": plan is not None,
+                "plan_length": len(plan) if plan is not None else None,
+                "plan": [str(s) for s in plan] if plan is not None else None,
+                "failure_stage": None if plan is not None else run.failure_stage,
+                "failure_reason": None if plan is not None else run.failure_reason,
+            },
+            "usage": self._ledger.to_dict() if self._ledger is not None else None,
+            "stats": dict(stats),
+        }
+
+    def _config(self) -> str:
+        return (
+            f"decomposer={self.decomposer.name},planner={self.subgoal_planner.name},"
+            f"max_depth={self._max_depth}"
+        )
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+def _timed_out(run: _Run) -> bool:
+    reason = run.failure_reason or ""
+    return "time limit" in reason or "timeout" in reason
+
+
+def _jsonable(value: Any) -> Any:
+    """Return ``value`` with mappings and sequences turned into plain JSON types."""
+    if isinstance(value, dict) or hasattr(value, "items"):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if value is None or isinstance(value, str | int | float | bool):
+        return value
+    return str(value)
