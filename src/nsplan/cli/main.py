@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import TextIO
 
 from nsplan import __version__
-from nsplan.cli import generate_cmd, llm_cmd, solve_cmd, validate_cmd
+from nsplan.cli import generate_cmd, llm_cmd, plan_cmd, solve_cmd, validate_cmd
 from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, NsplanError
 
 #: Exit codes shared by every command.
@@ -23,6 +23,7 @@ COMMANDS: dict[str, Callable[[argparse._SubParsersAction], None]] = {  # type: i
     "solve": solve_cmd.register,
     "generate": generate_cmd.register,
     "llm": llm_cmd.register,
+    "plan": plan_cmd.register,
 }
 
 EPILOG = """\

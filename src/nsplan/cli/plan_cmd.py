@@ -1,0 +1,247 @@
+"""``nsplan plan``: run a whole planning method (symbolic, auto, cot, fd, mcts) on a problem.
+
+Exit 0 with a validated plan, 1 when no valid plan was found (the summary and the trace
+name the failed stage and why), 2 for unusable input. With ``--scene``/``--goal`` or
+``--from-json`` the problem is first formulated by the model (``nsplan.pipeline.formulation``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, TextIO
+
+from nsplan.errors import ConfigError
+from nsplan.model import Task, format_plan, write_plan
+from nsplan.planners import Budget, PlanResult
+
+_EXIT_OK, _EXIT_NO_PLAN, _EXIT_BAD_INPUT = 0, 1, 2
+METHOD_NAMES = ("symbolic", "auto", "cot", "fd", "mcts", "mcts-nodecomp")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``plan`` command."""
+    p = subparsers.add_parser(
+        "plan",
+        help="plan with a whole method: decomposition + subgoal planner, CoT, FD, MCTS",
+        description=(
+            "Plan PROBLEM in DOMAIN with a method and validate the plan. Exit code: 0 a "
+            "validated plan, 1 no valid plan (the trace names the failed stage), 2 bad input."
+        ),
+        epilog=(
+            "examples:\n"
+            "  nsplan plan domain.pddl p01.pddl --method symbolic --decomposer agenda\n"
+            "  nsplan plan domain.pddl p01.pddl --method fd --alias lama-first -o p01.plan\n"
+            "  nsplan plan domain.pddl p01.pddl --method symbolic --llm embedded --trace t.json\n"
+            "  nsplan plan domain.pddl --scene scene.txt --goal 'stack b1 on b2' --llm SPEC\n"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("domain", help="domain PDDL file")
+    p.add_argument("problem", nargs="?", help="problem PDDL file (or --scene/--goal, --from-json)")
+    p.add_argument(
+        "--method",
+        default="symbolic",
+        help=f"one of {', '.join(METHOD_NAMES)}, "
+        "optionally with :key=value parameters (default symbolic)",
+    )
+    p.add_argument("--decomposer", choices=("llm", "agenda", "none"))
+    p.add_argument("--llm", metavar="SPEC", help="language model spec (default: embedded)")
+    p.add_argument("--alias", metavar="NAME", help="Fast Downward alias for fd/the subgoal planner")
+    p.add_argument("--time-limit", type=float, default=120.0, metavar="S")
+    p.add_argument("-o", "--output", metavar="PLANFILE", help="write the validated plan here")
+    p.add_argument("--trace", metavar="TRACE.json", help="write the JSON trace here")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-depth", type=int, help="re-decomposition depth limit (default 2)")
+    p.add_argument("--val", metavar="PATH", help="also require VAL's verdict (a Validate binary)")
+    g = p.add_argument_group("MCTS planner")
+    g.add_argument("--ns", type=int)
+    g.add_argument("--mcts-iterations", type=int)
+    g.add_argument("--temperature", type=float)
+    g.add_argument("--constrain", choices=("grammar", "none"))
+    g.add_argument("--resample-rounds", type=int)
+    g.add_argument("--fallback", choices=("symbolic", "none"))
+    g.add_argument("--tree-dir", metavar="DIR")
+    f = p.add_argument_group("formulation (instead of PROBLEM)")
+    f.add_argument("--scene", metavar="SCENE.txt", help="natural-language scene description")
+    f.add_argument("--image", metavar="IMG", help="scene image for a multimodal model")
+    f.add_argument("--goal", metavar="TEXT", help="natural-language goal")
+    f.add_argument(
+        "--from-json", metavar="PROBLEM.json", help="scene and goal of a generated problem"
+    )
+    p.set_defaults(run=run)
+
+
+def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
+    """Map the flags that were given onto the method's parameters (None: not given)."""
+    from nsplan.pipeline.methods import METHODS
+
+    flags = {
+        "decomposer": args.decomposer,
+        "alias": args.alias,
+        "max_depth": args.max_depth,
+        "val": args.val,
+        "ns": args.ns,
+        "iterations": args.mcts_iterations,
+        "temperature": args.temperature,
+        "constrain": args.constrain,
+        "resample_rounds": args.resample_rounds,
+        "fallback": args.fallback,
+        "tree_dir": args.tree_dir,
+    }
+    known = METHODS[name].params if name in METHODS else {}
+    out: dict[str, Any] = {}
+    for key, value in flags.items():
+        if value is None:
+            continue
+        if key not in known:
+            raise ConfigError(f"--{key.replace('_', '-')} does not apply to --method {name}")
+        out[key] = value
+    return out
+
+
+def _needs_model(name: str, params: dict[str, str], overrides: dict[str, Any]) -> bool:
+    if name in ("cot", "mcts", "mcts-nodecomp"):
+        return True
+    if name in ("symbolic", "auto"):
+        return str(overrides.get("decomposer", params.get("decomposer", "llm"))) == "llm"
+    return False
+
+
+def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Formulate if asked, plan, validate, print a summary; return the exit code."""
+    from nsplan.llm import UsageLedger, make_model
+    from nsplan.pipeline.methods import make_method, parse_method_spec
+
+    name, params = parse_method_spec(args.method)
+    overrides = _overrides(args, name)
+    ledger = UsageLedger()
+    formulating = args.scene is not None or args.goal is not None or args.from_json is not None
+    if formulating and args.problem is not None:
+        raise ConfigError("give either PROBLEM or --scene/--goal/--from-json, not both")
+    if not formulating and args.problem is None:
+        raise ConfigError("give a PROBLEM file, or --scene and --goal, or --from-json")
+    model = None
+    if _needs_model(name, params, overrides) or formulating:
+        model = make_model(args.llm) if args.llm else make_model(None)
+    try:
+        formulation: dict[str, Any] | None = None
+        if formulating:
+            assert model is not None
+            task, formulation = _formulate(args, model, ledger, err)
+            if task is None:
+                _write_trace(
+                    args.trace,
+                    {
+                        "formulation": formulation,
+                        "verdict": {
+                            "success": False,
+                            "failure_stage": "formulation",
+                            "failure_reason": "; ".join(formulation.get("errors", [])[:3]),
+                        },
+                    },
+                )
+                print(
+                    "formulation failed: " + "; ".join(formulation.get("errors", [])[:3]), file=out
+                )
+                return _EXIT_NO_PLAN
+        else:
+            from nsplan.pddl import load_task
+
+            task = load_task(args.domain, args.problem)
+        planner = make_method(args.method, model=model, seed=args.seed, ledger=ledger, **overrides)
+        print(f"nsplan plan: {planner.name} on {task.name} ...", file=err)
+        result = planner.solve(task, Budget(time_s=args.time_limit))
+    finally:
+        if model is not None:
+            model.close()
+    trace = dict(result.details.get("trace") or {"result": result.to_record()})
+    if formulation is not None:
+        trace["formulation"] = formulation
+    _write_trace(args.trace, trace)
+    _summary(result, task, out)
+    if result.plan is not None:
+        if args.output:
+            write_plan(args.output, result.plan)
+        else:
+            print(format_plan(result.plan), end="", file=out)
+        return _EXIT_OK
+    return _EXIT_NO_PLAN
+
+
+def _formulate(
+    args: argparse.Namespace, model: Any, ledger: Any, err: TextIO
+) -> tuple[Task | None, dict[str, Any]]:
+    from nsplan.pddl import read_text
+
+    try:
+        from nsplan.pipeline import formulation as formulation_mod  # type: ignore[attr-defined]
+    except ImportError as exc:
+        raise ConfigError(f"formulation needs nsplan.pipeline.formulation: {exc}") from None
+    domain_text = read_text(args.domain)
+    if args.from_json:
+        try:
+            data = json.loads(Path(args.from_json).read_text(encoding="utf-8"))
+            scene, goal = str(data["scene"]), str(data["goal"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(
+                f"{args.from_json}: not a problem record with scene and goal: {exc}"
+            ) from None
+    else:
+        if args.scene is None or args.goal is None:
+            raise ConfigError("formulation needs both --scene and --goal")
+        try:
+            scene = Path(args.scene).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"cannot read scene {args.scene}: {exc}") from None
+        goal = args.goal
+    image = None
+    if args.image:
+        from nsplan.llm import Image
+
+        image = Image.from_path(args.image)
+    print("nsplan plan: formulating the problem ...", file=err)
+    res = formulation_mod.formulate(
+        domain_text, scene, goal, model, image=image, ledger=ledger, seed=args.seed
+    )
+    return (res.task if res.ok else None), res.to_record()
+
+
+def _write_trace(path: str | None, trace: dict[str, Any]) -> None:
+    if not path:
+        return
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp")
+    tmp.write_text(
+        json.dumps(trace, indent=2, sort_keys=True, default=str) + "\n", encoding="utf-8"
+    )
+    tmp.replace(target)
+
+
+def _summary(result: PlanResult, task: Task, out: TextIO) -> None:
+    d = result.details
+    s = result.stats
+    verdict = "valid plan" if result.plan is not None else "no valid plan"
+    length = f", {len(result.plan)} steps" if result.plan is not None else ""
+    print(f"{verdict}{length} ({result.planner}, {result.wall_time_s:.2f} s)", file=out)
+    if s:
+        print(
+            f"  subgoals {int(s.get('subgoals', 0))}, re-decompositions "
+            f"{int(s.get('redecompositions', 0))}, decomposition {s.get('time_decomposition_s', 0):.2f} s, "
+            f"planning {s.get('time_planning_s', 0):.2f} s, validation {s.get('time_validation_s', 0):.2f} s",
+            file=out,
+        )
+        if s.get("llm_calls"):
+            print(
+                f"  model: {int(s['llm_calls'])} calls, {int(s['prompt_tokens'])}+"
+                f"{int(s['completion_tokens'])} tokens, {s['llm_time_s']:.2f} s",
+                file=out,
+            )
+    if d.get("fallback"):
+        print(f"  fallback: {d['fallback']}", file=out)
+    if result.plan is None:
+        print(
+            f"  failed stage: {d.get('failure_stage')}: {d.get('failure_reason') or result.message}",
+            file=out,
+        )

@@ -1,0 +1,91 @@
+"""The subgoal loop end to end: agenda decomposition, sub-plans, re-decomposition, validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from pipeline_support import generated
+
+from nsplan.model import validate
+from nsplan.pddl import load_task
+from nsplan.pipeline import (
+    STATS_KEYS,
+    AgendaDecomposer,
+    NeuroSymbolicPlanner,
+    NoDecomposer,
+    WeightedAStar,
+    make_method,
+)
+from nsplan.planners import Budget, Status
+
+IPC = Path(__file__).parent.parent / "data" / "ipc"
+
+
+@pytest.mark.parametrize(
+    "domain,n", [("blocksworld-new", 10), ("gripper-new", 10), ("barman-new", 4)]
+)
+def test_symbolic_agenda_solves_generated_problems(domain: str, n: int) -> None:
+    """symbolic:decomposer=agenda returns a plan the validator accepts, with the contract keys."""
+    task = generated(domain, n)
+    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=120))
+    assert result.plan is not None, result.details["failure_reason"]
+    assert validate(task, result.plan).valid
+    assert set(STATS_KEYS) <= set(result.stats)
+    assert result.details["failure_stage"] is None
+    trace = result.details["trace"]
+    assert trace["verdict"]["success"] and trace["validation"]["valid"]
+    assert trace["verdict"]["plan_length"] == len(result.plan)
+
+
+@pytest.mark.slow
+def test_symbolic_agenda_solves_barman_at_ten() -> None:
+    """Barman-new at n = 10 is solved and validated (slow: about 30 s here)."""
+    task = generated("barman-new", 10)
+    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=300))
+    assert result.plan is not None and validate(task, result.plan).valid
+
+
+@pytest.mark.parametrize("problem", ["probBLOCKS-4-0.pddl", "probBLOCKS-4-1.pddl", "probBLOCKS-5-0.pddl"])
+def test_symbolic_agenda_solves_ipc_blocksworld(problem: str) -> None:
+    """Real IPC blocksworld problems are solved with validated plans."""
+    task = load_task(IPC / "blocksworld" / "domain.pddl", IPC / "blocksworld" / problem)
+    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=60))
+    assert result.plan is not None and validate(task, result.plan).valid
+
+
+def test_too_small_budget_triggers_redecomposition() -> None:
+    """A sub-problem over its state budget is decomposed again and then solved."""
+    task = generated("blocksworld-new", 5)
+    tight = WeightedAStar(weight=float("inf"), max_states=200)
+    whole = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=0).solve(task, Budget(60))
+    assert whole.plan is None and whole.details["failure_stage"] == "planning"
+    planner = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=2, redecomposer=AgendaDecomposer())
+    result = planner.solve(task, Budget(time_s=60))
+    assert result.stats["redecompositions"] >= 1
+    assert result.plan is not None and validate(task, result.plan).valid
+    depths = {r["depth"] for r in result.details["trace"]["subgoals"]}
+    assert 1 in depths
+
+
+def test_unsolvable_goal_fails_in_planning_stage_and_names_subgoal() -> None:
+    """A goal no plan reaches is a clean failure of the planning stage, naming the subgoal."""
+    task = generated("blocksworld-new", 3)
+    from nsplan.model import Literal
+
+    bad = task.with_problem(goal=(Literal(("holding", ("b1",))), Literal(("hand-empty", ()))))
+    result = make_method("symbolic:decomposer=agenda").solve(bad, Budget(time_s=20))
+    assert result.plan is None and result.status is not Status.SOLVED_SATISFICING
+    assert result.details["failure_stage"] == "planning"
+    assert "subgoal" in result.details["failure_reason"]
+
+
+def test_action_elimination_never_lengthens_and_keeps_validity() -> None:
+    """Removing redundant steps keeps the plan valid and never makes it longer."""
+    from nsplan.pipeline import eliminate_actions
+
+    task = generated("blocksworld-new", 4)
+    plan = make_method("fd:alias=lama-first").solve(task, Budget(60)).plan
+    assert plan is not None
+    short = eliminate_actions(task, plan)
+    assert len(short) <= len(plan) and validate(task, short).valid
