@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-
 from nsplan.domains import get_domain
 from nsplan.llm import Completion, FinishReason, LLMRequest, ModelIdentity, ModelInfo, Sample, Usage
 from nsplan.model import Task
@@ -43,8 +42,3 @@ class ScriptedModel:
 
     def close(self) -> None:
         pass
-
-
-
-
-

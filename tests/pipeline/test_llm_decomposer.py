@@ -35,7 +35,13 @@ def test_good_answer_becomes_subgoals_ending_with_goal() -> None:
 
 @pytest.mark.parametrize(
     "answer",
-    ["", "1. (on b1", "1. (on bx b99) (floating b1)\n2. (on-table b1 t9)", "I think you should stack.", "1. ((("],
+    [
+        "",
+        "1. (on b1",
+        "1. (on bx b99) (floating b1)\n2. (on-table b1 t9)",
+        "I think you should stack.",
+        "1. (((",
+    ],
 )
 def test_bad_answers_never_crash_and_fall_back_recorded(answer: str) -> None:
     """Empty, truncated, invented-object or prose answers are re-asked, then the goal is used."""

@@ -46,7 +46,9 @@ def test_symbolic_agenda_solves_barman_at_ten() -> None:
     assert result.plan is not None and validate(task, result.plan).valid
 
 
-@pytest.mark.parametrize("problem", ["probBLOCKS-4-0.pddl", "probBLOCKS-4-1.pddl", "probBLOCKS-5-0.pddl"])
+@pytest.mark.parametrize(
+    "problem", ["probBLOCKS-4-0.pddl", "probBLOCKS-4-1.pddl", "probBLOCKS-5-0.pddl"]
+)
 def test_symbolic_agenda_solves_ipc_blocksworld(problem: str) -> None:
     """Real IPC blocksworld problems are solved with validated plans."""
     task = load_task(IPC / "blocksworld" / "domain.pddl", IPC / "blocksworld" / problem)
@@ -60,7 +62,9 @@ def test_too_small_budget_triggers_redecomposition() -> None:
     tight = WeightedAStar(weight=float("inf"), max_states=200)
     whole = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=0).solve(task, Budget(60))
     assert whole.plan is None and whole.details["failure_stage"] == "planning"
-    planner = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=2, redecomposer=AgendaDecomposer())
+    planner = NeuroSymbolicPlanner(
+        NoDecomposer(), tight, max_depth=2, redecomposer=AgendaDecomposer()
+    )
     result = planner.solve(task, Budget(time_s=60))
     assert result.stats["redecompositions"] >= 1
     assert result.plan is not None and validate(task, result.plan).valid

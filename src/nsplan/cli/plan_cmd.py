@@ -226,10 +226,13 @@ def _summary(result: PlanResult, task: Task, out: TextIO) -> None:
     length = f", {len(result.plan)} steps" if result.plan is not None else ""
     print(f"{verdict}{length} ({result.planner}, {result.wall_time_s:.2f} s)", file=out)
     if s:
+        times = ", ".join(
+            f"{stage} {s.get(f'time_{stage}_s', 0):.2f} s"
+            for stage in ("decomposition", "planning", "validation")
+        )
         print(
-            f"  subgoals {int(s.get('subgoals', 0))}, re-decompositions "
-            f"{int(s.get('redecompositions', 0))}, decomposition {s.get('time_decomposition_s', 0):.2f} s, "
-            f"planning {s.get('time_planning_s', 0):.2f} s, validation {s.get('time_validation_s', 0):.2f} s",
+            f"  subgoals {int(s.get('subgoals', 0))}, "
+            f"re-decompositions {int(s.get('redecompositions', 0))}, {times}",
             file=out,
         )
         if s.get("llm_calls"):
@@ -241,7 +244,5 @@ def _summary(result: PlanResult, task: Task, out: TextIO) -> None:
     if d.get("fallback"):
         print(f"  fallback: {d['fallback']}", file=out)
     if result.plan is None:
-        print(
-            f"  failed stage: {d.get('failure_stage')}: {d.get('failure_reason') or result.message}",
-            file=out,
-        )
+        reason = d.get("failure_reason") or result.message
+        print(f"  failed stage: {d.get('failure_stage')}: {reason}", file=out)

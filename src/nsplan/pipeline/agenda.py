@@ -95,7 +95,7 @@ class AgendaDecomposer:
                     destroyed[a] += 1
         entries = _agenda(len(unmet), before, destroyed)
         groups = [[unmet[i] for i in entry] for entry in entries]
-        lengths = [sum(probes[i][2] if probes.get(i) else 0 for i in e) for e in entries]
+        lengths = [sum(_probe_length(probes.get(i)) for i in e) for e in entries]
         groups = self._merge(groups, lengths)
         record["order"] = [[str(lit) for lit in g] for g in groups]
         record["orderings"] = sorted(
@@ -157,6 +157,10 @@ class AgendaDecomposer:
                 merged.append(list(group))
                 size = length
         return merged
+
+
+def _probe_length(probe: tuple[State, int, int] | None) -> int:
+    return 0 if probe is None else probe[2]
 
 
 def _lit_bit_set(bt: BitsetTask, lit: Literal) -> int:

@@ -59,7 +59,10 @@ class AutoPlanner:
         details: dict[str, object] = {
             "probe": {"status": probe.status.value, "states": probe.stats.get("states", 0)},
         }
-        if probe.solved or probe.status is Status.UNSOLVABLE:
+        # Only a found plan is trusted. A probe "unsolvable" verdict rests on Task.ground_all's
+        # relaxed reachability, which was seen to under-approximate on a barman-new sub-task
+        # (a solvable one reported unreachable), so the chain gets the sub-problem then too.
+        if probe.solved:
             details["chosen"] = probe.planner
             return replace(
                 probe, planner=self.name, config=f"probe:{probe.config}", details=details

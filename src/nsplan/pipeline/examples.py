@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 try:  # the MCTS planner's own type when it is installed; the same fields otherwise
-    from nsplan.mcts import PlanExample
+    from nsplan.mcts import PlanExample  # type: ignore[import-not-found,unused-ignore]
 except ImportError:  # pragma: no cover - depends on which branches are merged
 
     @dataclass(frozen=True, slots=True)

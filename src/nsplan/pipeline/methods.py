@@ -151,10 +151,9 @@ def _build_auto(
 def _build_cot(
     p: dict[str, Any], model: LanguageModel | None, seed: int, ledger: UsageLedger | None
 ) -> Planner:
+    model = _need_model(model, "method cot")
     cot = _optional("nsplan.pipeline.cot", "the CoT planner")
-    planner: Planner = cot.CoTPlanner(
-        _need_model(model, "method cot"), constrain=p["grammar"], seed=seed, ledger=ledger
-    )
+    planner: Planner = cot.CoTPlanner(model, constrain=p["grammar"], seed=seed, ledger=ledger)
     return planner
 
 
