@@ -32,9 +32,10 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--no-fdss", action="store_true")
     ap.add_argument("--no-lama", action="store_true")
+    ap.add_argument("--no-symbolic", action="store_true")
     ap.add_argument("--llm", default=None, help="also measure the LLM decomposer's parse rate")
     args = ap.parse_args()
-    methods = ["symbolic:decomposer=agenda"]
+    methods = [] if args.no_symbolic else ["symbolic:decomposer=agenda"]
     if not args.no_lama:
         methods.append("fd:alias=lama-first")
     if not args.no_fdss:
@@ -66,13 +67,11 @@ def main() -> None:
                 got = lengths[spec]
                 solved = [x for x in got if x is not None]
                 ratios = [x / b for x, b in zip(got, best, strict=True) if x and b]
+                worst = f"{max(ratios):.2f}" if ratios else "-"
+                median_length = statistics.median(solved) if solved else "-"
                 print(
                     f"| {dname} | {n} | {spec} | {len(solved)}/{len(got)} | "
-                    f"{statistics.median(times[spec]):.2f} | "
-                    f"{statistics.median(solved) if solved else '-'} | "
-                    f"{max(ratios):.2f} |"
-                    if ratios
-                    else "| - |",
+                    f"{statistics.median(times[spec]):.2f} | {median_length} | {worst} |",
                     flush=True,
                 )
     if args.llm:

@@ -23,7 +23,7 @@ IPC = Path(__file__).parent.parent / "data" / "ipc"
 
 
 @pytest.mark.parametrize(
-    "domain,n", [("blocksworld-new", 10), ("gripper-new", 10), ("barman-new", 4)]
+    "domain,n", [("blocksworld-new", 10), ("gripper-new", 10), ("barman-new", 10)]
 )
 def test_symbolic_agenda_solves_generated_problems(domain: str, n: int) -> None:
     """symbolic:decomposer=agenda returns a plan the validator accepts, with the contract keys."""
@@ -36,14 +36,6 @@ def test_symbolic_agenda_solves_generated_problems(domain: str, n: int) -> None:
     trace = result.details["trace"]
     assert trace["verdict"]["success"] and trace["validation"]["valid"]
     assert trace["verdict"]["plan_length"] == len(result.plan)
-
-
-@pytest.mark.slow
-def test_symbolic_agenda_solves_barman_at_ten() -> None:
-    """Barman-new at n = 10 is solved and validated (slow: about 30 s here)."""
-    task = generated("barman-new", 10)
-    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=300))
-    assert result.plan is not None and validate(task, result.plan).valid
 
 
 @pytest.mark.parametrize(
@@ -93,3 +85,44 @@ def test_action_elimination_never_lengthens_and_keeps_validity() -> None:
     assert plan is not None
     short = eliminate_actions(task, plan)
     assert len(short) <= len(plan) and validate(task, short).valid
+
+
+class _DeadEndAfterFirst:
+    """Solves with the real search, but calls every sub-problem not starting at init a dead end."""
+
+    name = "dead-end"
+
+    def __init__(self, init: frozenset) -> None:  # type: ignore[type-arg]
+        self._init = init
+        self._search = WeightedAStar(weight=float("inf"))
+
+    def solve(self, task, budget):  # type: ignore[no-untyped-def]
+        from nsplan.planners import PlanResult
+
+        if task.init != self._init:
+            return PlanResult(Status.UNSOLVABLE, planner=self.name, message="dead end (scripted)")
+        return self._search.solve(task, budget)
+
+
+class _TwoSteps:
+    name = "two-steps"
+
+    def decompose(self, task, state, goal, budget):  # type: ignore[no-untyped-def]
+        from nsplan.pipeline import Decomposition
+
+        return Decomposition(((goal[0],), tuple(goal)), {"decomposer": self.name})
+
+
+def test_dead_end_after_a_subplan_backtracks_and_merges() -> None:
+    """A subgoal unreachable from the state a sub-plan left undoes that sub-plan and merges."""
+    task = generated("blocksworld-new", 4)
+    planner = NeuroSymbolicPlanner(_TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0)
+    result = planner.solve(task, Budget(time_s=30))
+    assert result.plan is not None and validate(task, result.plan).valid
+    assert result.stats["backtracks"] == 1
+    actions = [r.get("action") for r in result.details["trace"]["subgoals"]]
+    assert "backtracked" in actions
+    no_backtrack = NeuroSymbolicPlanner(
+        _TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0, backtracks=0
+    ).solve(task, Budget(time_s=30))
+    assert no_backtrack.plan is None and no_backtrack.details["failure_stage"] == "planning"

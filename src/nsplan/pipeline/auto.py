@@ -59,10 +59,9 @@ class AutoPlanner:
         details: dict[str, object] = {
             "probe": {"status": probe.status.value, "states": probe.stats.get("states", 0)},
         }
-        # Only a found plan is trusted. A probe "unsolvable" verdict rests on Task.ground_all's
-        # relaxed reachability, which was seen to under-approximate on a barman-new sub-task
-        # (a solvable one reported unreachable), so the chain gets the sub-problem then too.
-        if probe.solved:
+        # A probe's "unsolvable" is a proof (the goal is unreachable even ignoring deletes, or
+        # the reachable space ran dry), so no other planner is asked.
+        if probe.solved or probe.status is Status.UNSOLVABLE:
             details["chosen"] = probe.planner
             return replace(
                 probe, planner=self.name, config=f"probe:{probe.config}", details=details

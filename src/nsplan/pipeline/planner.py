@@ -69,6 +69,7 @@ class _Run:
     time_planning: float = 0.0
     fallback_subgoals: int = 0
     redecompositions: int = 0
+    backtracks: int = 0
     fallbacks: list[str] = field(default_factory=list)
     failure_stage: str | None = None
     failure_reason: str | None = None
@@ -101,6 +102,7 @@ class NeuroSymbolicPlanner:
         redecomposer: Decomposer | None = None,
         subgoal_time_s: float | None = None,
         fallback: Planner | None = None,
+        backtracks: int = 3,
         eliminate: bool = True,
         val: str | None = None,
         ledger: UsageLedger | None = None,
@@ -119,6 +121,7 @@ class NeuroSymbolicPlanner:
         self._max_depth = max_depth
         self._subgoal_time_s = subgoal_time_s
         self._fallback = fallback
+        self._backtracks = backtracks
         self._eliminate = eliminate
         self._val = val
         self._ledger = ledger
@@ -136,17 +139,14 @@ class NeuroSymbolicPlanner:
         usage_before = self._ledger.total() if self._ledger is not None else None
         deadline = None if budget.time_s is None else start + budget.time_s
         run = _Run(task, deadline, budget.memory_mb, self._clock)
+        # Ground once here: sub-tasks made from this task share its static grounding, so
+        # each sub-problem only recomputes relaxed reachability (see Task.with_problem).
+        task.ground_all()
         decomposition = self._decompose(run, self.decomposer, task.init, task.goal)
-        state: State | None = task.init
+        state: State | None = None
         if decomposition is not None:
             run.decompositions.append({"depth": 0, **decomposition.to_record()})
-            for subgoal in decomposition.subgoals:
-                assert state is not None
-                state = self._achieve(run, state, subgoal, depth=0, parent=None)
-                if state is None:
-                    break
-        else:
-            state = None
+            state = self._run_sequence(run, task.init, decomposition.subgoals)
         t_val = self._clock()
         plan = join_plans(run.plans)
         verdict: dict[str, Any] | None = None
@@ -193,6 +193,50 @@ class NeuroSymbolicPlanner:
         )
 
     # -- stages -------------------------------------------------------------------------
+    def _run_sequence(
+        self, run: _Run, init: State, subgoals: tuple[tuple[Literal, ...], ...]
+    ) -> State | None:
+        """Solve the top-level subgoals in turn, backtracking out of dead ends.
+
+        A sub-plan that reaches its subgoal can still leave a state from which a later
+        subgoal is unreachable (in barman-new, a shaker filled with a mix no cocktail
+        uses). When subgoal ``i`` is proven unsolvable from the reached state, the sub-plan
+        of subgoal ``i - 1`` is undone and subgoal ``i`` is planned directly from the state
+        before it (the two merged), up to ``backtracks`` times per run; each is recorded.
+        """
+        states: list[State] = [init]
+        marks: list[int] = []
+        i = 0
+        backtracks = 0
+        while i < len(subgoals):
+            mark = len(run.plans)
+            first = len(run.subgoals)
+            reached = self._achieve(run, states[-1], subgoals[i], depth=0, parent=None)
+            if reached is not None:
+                states.append(reached)
+                marks.append(mark)
+                i += 1
+                continue
+            dead_end = any(r.get("status") == Status.UNSOLVABLE.value for r in run.subgoals[first:])
+            if not (dead_end and marks and backtracks < self._backtracks):
+                return None
+            backtracks += 1
+            del run.plans[marks.pop() :]
+            states.pop()
+            run.subgoals.append(
+                {
+                    "id": len(run.subgoals),
+                    "parent": None,
+                    "depth": 0,
+                    "action": "backtracked",
+                    "reason": f"subgoal {first} is unreachable from the state the previous "
+                    "sub-plan left: that sub-plan is undone and the two subgoals merged",
+                }
+            )
+            run.failure_stage = run.failure_reason = None
+            run.backtracks += 1
+        return states[-1]
+
     def _decompose(
         self, run: _Run, decomposer: Decomposer, state: State, goal: tuple[Literal, ...]
     ) -> Decomposition | None:
@@ -332,7 +376,9 @@ class NeuroSymbolicPlanner:
             prompt = after.prompt_tokens - before.prompt_tokens
             completion = after.completion_tokens - before.completion_tokens
             llm_time = after.wall_time_s - before.wall_time_s
-        planned = sum(1 for r in run.subgoals if r.get("action") != "redecomposed")
+        planned = sum(
+            1 for r in run.subgoals if r.get("action") not in ("redecomposed", "backtracked")
+        )
         return {
             "subgoals": planned,
             "time_decomposition_s": run.time_decomposition,
@@ -344,6 +390,7 @@ class NeuroSymbolicPlanner:
             "llm_time_s": llm_time,
             "fallback_subgoals": run.fallback_subgoals,
             "redecompositions": run.redecompositions,
+            "backtracks": run.backtracks,
         }
 
     def _trace(

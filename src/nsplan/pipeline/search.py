@@ -55,11 +55,42 @@ class BitsetTask:
         self.goal_pos = self.mask(lit.atom for lit in task.goal if lit.positive)
         self.goal_neg = self.mask(lit.atom for lit in task.goal if not lit.positive)
         self.init = self.mask(task.init)
+        self._pre_bits = [tuple(_bits(p)) for p in self.pre]
+        self._add_bits = [tuple(_bits(a)) for a in self.add]
+        self._pre_count = [len(b) for b in self._pre_bits]
+        self._no_pre = [i for i, b in enumerate(self._pre_bits) if not b]
+        self._users: dict[int, list[int]] = {}
+        for i, bits in enumerate(self._pre_bits):
+            for b in bits:
+                self._users.setdefault(b, []).append(i)
         # Atom bit -> the actions that add it, for relaxed plan extraction.
         self.achievers: dict[int, list[int]] = {}
         for i, act in enumerate(actions):
             for a in act.add:
                 self.achievers.setdefault(ids[a], []).append(i)
+
+    def by_trigger(self) -> dict[int, tuple[int, ...]]:
+        """File each action under its rarest precondition bit (successors wake only these)."""
+        cached = getattr(self, "_by_trigger", None)
+        if cached is not None:
+            return cached  # type: ignore[no-any-return]
+        freq: dict[int, int] = {}
+        for p in self.pre:
+            for bit in _bits(p):
+                freq[bit] = freq.get(bit, 0) + 1
+        index: dict[int, list[int]] = {}
+        for i, p in enumerate(self.pre):
+            bits = _bits(p)
+            if bits:
+                trigger = min(bits, key=lambda b: (freq[b], b))
+                index.setdefault(trigger, []).append(i)
+        out = {k: tuple(v) for k, v in index.items()}
+        self._by_trigger = out
+        return out
+
+    def always(self) -> tuple[int, ...]:
+        """Return the actions without positive preconditions."""
+        return tuple(i for i, p in enumerate(self.pre) if not p)
 
     def mask(self, atoms: object) -> int:
         """Return the bit mask of ``atoms`` (an iterable of atoms known to this task)."""
@@ -75,59 +106,74 @@ class BitsetTask:
     def h_ff(self, state: int) -> tuple[float, tuple[int, ...]]:
         """Return the FF relaxed-plan length and the relaxed plan's first-layer actions.
 
-        The first-layer actions are the "helpful actions" of FF; the search tries them first.
+        The relaxed planning graph is built by counting: each atom, when first reached,
+        decrements the open-precondition counter of the actions it appears in, and an
+        action fires at the layer its last precondition was reached. That touches each
+        (atom, action) pair once instead of scanning every action at every layer. The
+        first-layer actions are FF's "helpful actions".
         """
         goal = self.goal_pos
         if state & goal == goal:
             return (1.0 if state & self.goal_neg else 0.0), ()
-        reached = state
-        level: dict[int, int] = {}  # action -> layer at which it first fired
-        layers = [state]
-        pending = list(range(len(self.actions)))
-        pre, add = self.pre, self.add
+        counts = self._pre_count.copy()
+        users = self._users
+        adds = self._add_bits
+        level: dict[int, int] = {}
+        fired: dict[int, int] = {}
+        current = _bits(state)
+        for b in current:
+            level[b] = 0
+        goals_left = {b for b in _bits(goal) if b not in level}
         depth = 0
-        while reached & goal != goal:
-            new = reached
-            rest = []
-            for i in pending:
-                p = pre[i]
-                if p & reached == p:
-                    level[i] = depth
-                    new |= add[i]
-                else:
-                    rest.append(i)
-            if new == reached:
+        for i in self._no_pre:
+            fired[i] = 0
+        pending_fire = list(self._no_pre)
+        while goals_left:
+            nxt: list[int] = []
+            for b in current:
+                for i in users.get(b, ()):
+                    c = counts[i] - 1
+                    counts[i] = c
+                    if c == 0:
+                        fired[i] = depth
+                        pending_fire.append(i)
+            for i in pending_fire:
+                for a in adds[i]:
+                    if a not in level:
+                        level[a] = depth + 1
+                        nxt.append(a)
+                        goals_left.discard(a)
+            pending_fire = []
+            if not nxt:
                 return _INF, ()
-            reached = new
-            pending = rest
-            layers.append(reached)
+            current = nxt
             depth += 1
         # Extract a relaxed plan backwards, layer by layer.
         chosen: set[int] = set()
         helpful: list[int] = []
-        todo: list[set[int]] = [set() for _ in range(len(layers))]
-        for bit in _bits(goal & ~state):
-            todo[_first_layer(layers, bit)].add(bit)
-        for layer in range(len(layers) - 1, 0, -1):
-            for bit in sorted(todo[layer]):
-                best = -1
-                best_cost = 1 << 30
+        todo: dict[int, set[int]] = {}
+        for b in _bits(goal & ~state):
+            todo.setdefault(level[b], set()).add(b)
+        pre_bits = self._pre_bits
+        for layer in range(depth, 0, -1):
+            for bit in sorted(todo.get(layer, ())):
+                best, best_cost = -1, 1 << 30
                 for i in self.achievers.get(bit, ()):
-                    lv = level.get(i)
-                    if lv is not None and lv == layer - 1:
-                        cost = (pre[i] & ~state).bit_count()
+                    if fired.get(i) == layer - 1:
+                        cost = sum(level[p] for p in pre_bits[i])
                         if cost < best_cost:
                             best, best_cost = i, cost
-                if best < 0:  # cannot happen: the bit appeared at this layer
+                if best < 0:
                     return _INF, ()
                 if best in chosen:
                     continue
                 chosen.add(best)
                 if layer == 1:
                     helpful.append(best)
-                for p in _bits(pre[best] & ~state):
-                    lp = _first_layer(layers, p)
-                    todo[lp].add(p)
+                for p in pre_bits[best]:
+                    lp = level[p]
+                    if lp > 0:
+                        todo.setdefault(lp, set()).add(p)
         return float(len(chosen)), tuple(sorted(helpful))
 
 
@@ -271,61 +317,67 @@ class WeightedAStar:
     def _gbfs(
         self, bt: BitsetTask, deadline: float, stats: dict[str, int | float]
     ) -> tuple[Status, Plan | None, str]:
-        """Eager GBFS with two open lists (all / helpful successors), alternating.
+        """Lazy GBFS with FF's helpful actions in a second, alternating open list (as LAMA).
 
-        As in FF and LAMA: successors reached by a helpful action also enter a preferred
-        list, which is popped as often as the main list, so plateaus are crossed along the
-        relaxed plan instead of breadth-first.
+        A successor enters the open lists with its *parent's* heuristic value and is only
+        evaluated when popped, so h_FF runs once per expanded state rather than once per
+        generated one (successors outnumber expansions ten to one here). Successors reached
+        by a helpful action also enter the preferred list, popped as often as the main
+        list, so plateaus are crossed along the relaxed plan.
         """
         init = bt.init
         if bt.is_goal(init):
             return Status.SOLVED_SATISFICING, Plan(), ""
-        h0, helpful0 = bt.h_ff(init)
-        if h0 == _INF:
-            return Status.UNSOLVABLE, None, "the goal is unreachable even ignoring deletes"
         pre, pre_neg, add, keep = bt.pre, bt.pre_neg, bt.add, bt.keep
-        n_actions = len(bt.actions)
+        by_trigger = bt.by_trigger()
+        always = bt.always()
         parent: dict[int, tuple[int, int] | None] = {init: None}
-        helpful: dict[int, frozenset[int]] = {init: frozenset(helpful0)}
         tie = itertools.count()
-        queues: list[list[tuple[float, int, int]]] = [[(h0, 0, init)], [(h0, 0, init)]]
+        # Entries: (h of the parent, preferred first, tie, parent state, action index).
+        main: list[tuple[float, int, int, int, int]] = []
+        preferred: list[tuple[float, int, int, int, int]] = []
         expanded = evaluated = 0
-        closed: set[int] = set()
         turn = 0
+        state = init
+        link: tuple[int, int] | None = None
         try:
-            while queues[0] or queues[1]:
-                if expanded & 63 == 0 and self._clock() >= deadline:
+            while True:
+                if expanded & 31 == 0 and self._clock() >= deadline:
                     return Status.TIMEOUT, None, "time limit reached"
                 if self._max_states is not None and len(parent) > self._max_states:
                     return Status.OUT_OF_MEMORY, None, f"state limit of {self._max_states} reached"
-                turn ^= 1
-                queue = queues[turn] if queues[turn] else queues[turn ^ 1]
-                _, _, state = heapq.heappop(queue)
-                if state in closed:
-                    continue
-                closed.add(state)
-                expanded += 1
-                good = helpful.pop(state, frozenset())
-                for i in range(n_actions):
-                    p = pre[i]
-                    if p & state != p or state & pre_neg[i]:
-                        continue
-                    child = (state & keep[i]) | add[i]
-                    if child in parent:
-                        continue
-                    parent[child] = (state, i)
-                    if bt.is_goal(child):
-                        return Status.SOLVED_SATISFICING, _extract_linked(bt, parent, child), ""
-                    h, hl = bt.h_ff(child)
+                if link is not None:
+                    par, i = link
+                    state = (par & keep[i]) | add[i]
+                    if state in parent:
+                        link = None
+                    else:
+                        parent[state] = link
+                        if bt.is_goal(state):
+                            return Status.SOLVED_SATISFICING, _extract_linked(bt, parent, state), ""
+                if link is not None or state == init and expanded == 0:
+                    h, helpful = bt.h_ff(state)
                     evaluated += 1
-                    if h == _INF:
-                        continue
-                    helpful[child] = frozenset(hl)
-                    entry = (h, next(tie), child)
-                    heapq.heappush(queues[0], entry)
-                    if i in good:
-                        heapq.heappush(queues[1], entry)
-            return Status.UNSOLVABLE, None, "the reachable state space holds no goal state"
+                    expanded += 1
+                    if h < _INF:
+                        good = set(helpful)
+                        candidates = set(always)
+                        for bit in _bits(state):
+                            candidates.update(by_trigger.get(bit, ()))
+                        for i in sorted(candidates):
+                            p = pre[i]
+                            if p & state != p or state & pre_neg[i]:
+                                continue
+                            entry = (h, 0 if i in good else 1, next(tie), state, i)
+                            heapq.heappush(main, entry)
+                            if i in good:
+                                heapq.heappush(preferred, entry)
+                if not main and not preferred:
+                    return Status.UNSOLVABLE, None, "the reachable state space holds no goal state"
+                turn ^= 1
+                queue = preferred if (turn and preferred) or not main else main
+                _, _, _, par, i = heapq.heappop(queue)
+                link = (par, i)
         finally:
             stats.update(expanded=expanded, evaluated=evaluated, states=len(parent))
 
