@@ -159,3 +159,36 @@ def test_planning_examples_are_valid_subproblems() -> None:
     for ex in examples:
         sub = ex_task.with_problem(init=ex.state, goal=ex.goal)
         assert validate(sub, ex.plan).valid
+
+
+@pytest.mark.parametrize("name", ["nsplan.pipeline", "nsplan.grammars"])
+def test_pipeline_public_names_exist(name: str) -> None:
+    """Every name the pipeline packages export exists and is public."""
+    import importlib
+
+    module = importlib.import_module(name)
+    assert len(module.__all__) == len(set(module.__all__))
+    for item in module.__all__:
+        assert hasattr(module, item) and not item.startswith("_")
+
+
+def test_trace_and_records_do_not_depend_on_hash_seed() -> None:
+    """The agenda's order and the plan are the same under two PYTHONHASHSEEDs."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import json;from nsplan.pddl import load_task;from nsplan.pipeline import make_method;"
+        "from nsplan.planners import Budget;"
+        f"t=load_task({str(BW / 'domain.pddl')!r},{str(BW / 'probBLOCKS-5-0.pddl')!r});"
+        "r=make_method('symbolic:decomposer=agenda').solve(t,Budget(30));"
+        "print([str(s) for s in r.plan], r.details['trace']['decompositions'][0]['order'])"
+    )
+    outs = []
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert done.returncode == 0, done.stderr
+        outs.append(done.stdout)
+    assert outs[0] == outs[1]

@@ -126,3 +126,17 @@ def test_dead_end_after_a_subplan_backtracks_and_merges() -> None:
         _TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0, backtracks=0
     ).solve(task, Budget(time_s=30))
     assert no_backtrack.plan is None and no_backtrack.details["failure_stage"] == "planning"
+
+
+def test_auto_hands_large_subproblems_to_fast_downward() -> None:
+    """A sub-problem the capped probe cannot solve goes to the next planner (here FD)."""
+    from nsplan.pipeline import AutoPlanner
+    from nsplan.planners import make_planner
+
+    task = generated("blocksworld-new", 5)
+    tiny = AutoPlanner([make_planner("fd", alias="lama-first")], probe_states=2)
+    result = tiny.solve(task, Budget(time_s=60))
+    assert result.plan is not None and validate(task, result.plan).valid
+    assert result.details["chosen"] == "fd" and result.details["probe"]["status"] == "out-of-memory"
+    roomy = AutoPlanner([make_planner("fd", alias="lama-first")]).solve(task, Budget(time_s=60))
+    assert roomy.details["chosen"] == "wastar"

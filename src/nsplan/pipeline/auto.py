@@ -37,6 +37,8 @@ class AutoPlanner:
         *,
         probe_states: int = 3000,
         probe_weight: float = float("inf"),
+        improve_states: int = 0,
+        improve_max_length: int = 10,
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if not chain:
@@ -45,6 +47,12 @@ class AutoPlanner:
             )
         self._probe = WeightedAStar(weight=probe_weight, max_states=probe_states, clock=clock)
         self._chain = tuple(chain)
+        self._improve = (
+            WeightedAStar(weight=1.0, max_states=improve_states, clock=clock)
+            if improve_states > 0
+            else None
+        )
+        self._improve_max_length = improve_max_length
         self._clock = clock
 
     @property
@@ -61,6 +69,15 @@ class AutoPlanner:
         }
         # A probe's "unsolvable" is a proof (the goal is unreachable even ignoring deletes, or
         # the reachable space ran dry), so no other planner is asked.
+        if probe.solved and self._improve is not None and probe.plan is not None:
+            if 1 < len(probe.plan) <= self._improve_max_length:
+                better = self._improve.solve(task, budget)
+                details["improve"] = {
+                    "status": better.status.value,
+                    "length": len(better.plan) if better.plan is not None else None,
+                }
+                if better.plan is not None and len(better.plan) < len(probe.plan):
+                    probe = replace(better, wall_time_s=self._clock() - start)
         if probe.solved or probe.status is Status.UNSOLVABLE:
             details["chosen"] = probe.planner
             return replace(

@@ -96,7 +96,7 @@ def _symbolic_planner(p: dict[str, Any]) -> Planner:
     fd = make_planner("fd", alias=p["alias"])
     if p["planner"] == "fd":
         return fd
-    return AutoPlanner([fd])
+    return AutoPlanner([fd], improve_states=p["improve"])
 
 
 def _wrap(
@@ -246,6 +246,7 @@ METHODS: dict[str, _Method] = {
         {
             "decomposer": _DECOMP,
             "planner": _Param(str, "auto", ("auto", "search", "fd")),
+            "improve": _Param(int, 0),
             "alias": _Param(str, "lama-first"),
             **_COMMON,
         },
