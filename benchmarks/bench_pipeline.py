@@ -34,6 +34,8 @@ def main() -> None:
     ap.add_argument("--no-lama", action="store_true")
     ap.add_argument("--no-symbolic", action="store_true")
     ap.add_argument("--llm", default=None, help="also measure the LLM decomposer's parse rate")
+    ap.add_argument("--llm-problems", type=int, default=3, help="problems per domain and mode")
+    ap.add_argument("--llm-n", type=int, default=3, help="problem size for the LLM runs")
     args = ap.parse_args()
     methods = [] if args.no_symbolic else ["symbolic:decomposer=agenda"]
     if not args.no_lama:
@@ -75,38 +77,47 @@ def main() -> None:
                     flush=True,
                 )
     if args.llm:
-        _llm_parse_rates(args.llm, args.seed)
+        _llm_parse_rates(args.llm, args.seed, args.llm_problems, args.llm_n)
 
 
-def _llm_parse_rates(spec: str, seed: int) -> None:
+def _llm_parse_rates(spec: str, seed: int, total: int, n: int) -> None:
     """Count answers with at least one usable subgoal, with and without the grammar."""
     from nsplan.llm import UsageLedger, make_model
-    from nsplan.pipeline import LLMDecomposer
+    from nsplan.pipeline import AutoPlanner, LLMDecomposer, NeuroSymbolicPlanner
+    from nsplan.planners import make_planner
 
     model = make_model(spec)
-    print("\n| domain | grammar | answers with a usable subgoal | literals dropped | success |")
-    print("|---|---|---|---|---|")
+    print(
+        "\n| domain | grammar | answers with a usable subgoal | literals dropped "
+        "| validated plans (assisted by the search) | model s per call |"
+    )
+    print("|---|---|---|---|---|---|")
     try:
         for dname in DOMAINS:
             dom = get_domain(dname)
             for grammar in (True, False):
                 usable = dropped = solved = 0
-                total = 3
+                calls = 0
+                model_s = 0.0
                 for i in range(total):
-                    task = parse_task(dom.domain_pddl, dom.generate(3, seed, i).problem_pddl)
+                    task = parse_task(dom.domain_pddl, dom.generate(n, seed, i).problem_pddl)
                     ledger = UsageLedger()
                     dec = LLMDecomposer(
                         model, constrain=grammar, reask=0, max_tokens=96, ledger=ledger
                     )
-                    planner = make_method("symbolic:decomposer=agenda")
-                    planner.decomposer = dec  # type: ignore[attr-defined]
-                    r = planner.solve(task, Budget(time_s=60))
+                    planner = NeuroSymbolicPlanner(
+                        dec, AutoPlanner([make_planner("fd", alias="lama-first")]), ledger=ledger
+                    )
+                    r = planner.solve(task, Budget(time_s=120))
                     d = r.details["trace"]["decompositions"][0]
                     usable += bool(d["ok"])
                     dropped += sum(1 for x in d["notes"] if x.get("action") == "dropped")
                     solved += r.plan is not None
+                    calls += int(r.stats["llm_calls"])
+                    model_s += float(r.stats["llm_time_s"])
                 print(
-                    f"| {dname} | {grammar} | {usable}/{total} | {dropped} | {solved}/{total} |",
+                    f"| {dname} | {grammar} | {usable}/{total} | {dropped} | {solved}/{total} "
+                    f"| {model_s / max(calls, 1):.1f} |",
                     flush=True,
                 )
     finally:

@@ -192,3 +192,16 @@ def test_trace_and_records_do_not_depend_on_hash_seed() -> None:
         assert done.returncode == 0, done.stderr
         outs.append(done.stdout)
     assert outs[0] == outs[1]
+
+
+def test_cli_formulation_flags_are_checked_before_any_model_call(tmp_path: Path) -> None:
+    """A scene without a goal, an unreadable record, or PROBLEM and --scene together: exit 2."""
+    scene = tmp_path / "scene.txt"
+    scene.write_text("three blocks on a table")
+    broken = tmp_path / "p.json"
+    broken.write_text("{not json")
+    domain = str(BW / "domain.pddl")
+    assert main(["plan", domain, "--scene", str(scene), "--method", "fd"]) == 2
+    assert main(["plan", domain, "--from-json", str(broken), "--method", "fd"]) == 2
+    assert main(["plan", domain, str(BW / "probBLOCKS-4-0.pddl"), "--goal", "x"]) == 2
+    assert main(["plan", domain, "--method", "fd"]) == 2

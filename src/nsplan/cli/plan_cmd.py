@@ -173,12 +173,10 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 def _formulate(
     args: argparse.Namespace, model: Any, ledger: Any, err: TextIO
 ) -> tuple[Task | None, dict[str, Any]]:
+    import importlib
+
     from nsplan.pddl import read_text
 
-    try:
-        from nsplan.pipeline import formulation as formulation_mod  # type: ignore[attr-defined]
-    except ImportError as exc:
-        raise ConfigError(f"formulation needs nsplan.pipeline.formulation: {exc}") from None
     domain_text = read_text(args.domain)
     if args.from_json:
         try:
@@ -196,6 +194,10 @@ def _formulate(
         except OSError as exc:
             raise ConfigError(f"cannot read scene {args.scene}: {exc}") from None
         goal = args.goal
+    try:
+        formulation_mod = importlib.import_module("nsplan.pipeline.formulation")
+    except ImportError as exc:
+        raise ConfigError(f"formulation needs nsplan.pipeline.formulation: {exc}") from None
     image = None
     if args.image:
         from nsplan.llm import Image
