@@ -205,3 +205,16 @@ def test_cli_formulation_flags_are_checked_before_any_model_call(tmp_path: Path)
     assert main(["plan", domain, "--from-json", str(broken), "--method", "fd"]) == 2
     assert main(["plan", domain, str(BW / "probBLOCKS-4-0.pddl"), "--goal", "x"]) == 2
     assert main(["plan", domain, "--method", "fd"]) == 2
+
+
+@pytest.mark.parametrize("spec", ["mcts", "mcts-nodecomp:ns=3", "cot"])
+def test_model_methods_build_or_name_the_missing_module(spec: str) -> None:
+    """With a model, mcts/cot build a planner, or raise ConfigError naming the missing module."""
+    from pipeline_support import ScriptedModel
+
+    try:
+        planner = make_method(spec, model=ScriptedModel(["1. (clear b1)"]))
+    except ConfigError as exc:
+        assert "nsplan.mcts" in str(exc) or "nsplan.pipeline.cot" in str(exc)
+    else:
+        assert planner.name == spec.split(":")[0]

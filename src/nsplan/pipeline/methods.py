@@ -96,7 +96,7 @@ def _symbolic_planner(p: dict[str, Any]) -> Planner:
     fd = make_planner("fd", alias=p["alias"])
     if p["planner"] == "fd":
         return fd
-    return AutoPlanner([fd], improve_states=p["improve"])
+    return AutoPlanner([fd], improve_states=p.get("improve", 0))
 
 
 def _wrap(
