@@ -3,10 +3,10 @@
 A sub-problem of a decomposed task is small (a few literals from a nearby state), so the
 130 ms a Fast Downward process needs just to start dominates its cost. This search works on
 the task's own grounding with states as Python ints (one bit per atom): applicability is two
-mask tests and a transition two bit operations, and the FF heuristic runs over a layered
-relaxed planning graph on the same masks. ``weight`` trades plan length for speed
-(``f = g + weight * h``); the default 1.0 keeps plans close to shortest on the benchmark
-sub-problems while staying fast, because h_FF is usually exact or nearly so on them.
+mask tests and a transition two bit operations, and the FF heuristic counts over a relaxed
+planning graph on the same numbering. ``weight = inf`` (what the pipeline uses) is lazy
+greedy best-first search with helpful actions, as in LAMA; a finite ``weight`` is eager
+weighted A* (``f = g + weight * h``), slower but with shorter plans on small sub-problems.
 
 Conditional effects are not supported (the bitset transition has none): such a task gets
 ``Status.UNSUPPORTED`` at once, so a caller can fall back to Fast Downward.
@@ -175,13 +175,6 @@ class BitsetTask:
                     if lp > 0:
                         todo.setdefault(lp, set()).add(p)
         return float(len(chosen)), tuple(sorted(helpful))
-
-
-def _first_layer(layers: list[int], bit: int) -> int:
-    for i, layer in enumerate(layers):
-        if layer >> bit & 1:
-            return i
-    raise ValueError(bit)
 
 
 def _bits(mask: int) -> list[int]:
