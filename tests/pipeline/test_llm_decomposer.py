@@ -102,3 +102,11 @@ def test_embedded_model_decomposition_runs_and_reports_honestly() -> None:
         assert validate(task, result.plan).valid
     else:
         assert result.details["failure_stage"] in ("decomposition", "planning", "validation")
+
+
+def test_jointly_impossible_subgoal_is_skipped_and_recorded() -> None:
+    """Literals reachable alone but not together ((holding b1) (hand-empty)) are skipped."""
+    task, _, result = _run(["1. (holding b1) (hand-empty)\n"])
+    assert result.plan is not None and validate(task, result.plan).valid
+    first = result.details["trace"]["subgoals"][0]
+    assert first["action"] == "skipped" and "unreachable" in first["reason"]

@@ -198,8 +198,9 @@ class NeuroSymbolicPlanner:
     ) -> State | None:
         """Solve the top-level subgoals in turn, backtracking out of dead ends.
 
-        A sub-plan that reaches its subgoal can still leave a state from which a later
-        subgoal is unreachable (in barman-new, a shaker filled with a mix no cocktail
+        An intermediate subgoal proven unreachable from the reached state is skipped
+        (recorded). A sub-plan that reaches its subgoal can still leave a state from which a
+        later subgoal is unreachable (in barman-new, a shaker filled with a mix no cocktail
         uses). When subgoal ``i`` is proven unsolvable from the reached state, the sub-plan
         of subgoal ``i - 1`` is undone and subgoal ``i`` is planned directly from the state
         before it (the two merged), up to ``backtracks`` times per run; each is recorded.
@@ -218,6 +219,15 @@ class NeuroSymbolicPlanner:
                 i += 1
                 continue
             dead_end = any(r.get("status") == Status.UNSOLVABLE.value for r in run.subgoals[first:])
+            if dead_end and i < len(subgoals) - 1:
+                # An intermediate subgoal proven unreachable from here is useless: skip it
+                # (a model's conjunction of individually reachable but jointly impossible
+                # literals ends here) and go on from the same state.
+                run.subgoals[first]["action"] = "skipped"
+                run.subgoals[first]["reason"] = "proven unreachable from this state"
+                run.failure_stage = run.failure_reason = None
+                i += 1
+                continue
             if not (dead_end and marks and backtracks < self._backtracks):
                 return None
             backtracks += 1
