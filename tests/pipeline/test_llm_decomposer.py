@@ -8,7 +8,12 @@ from pipeline_support import ScriptedModel, generated
 from nsplan.grammars.literals import literal_list_grammar
 from nsplan.llm import UsageLedger
 from nsplan.model import validate
-from nsplan.pipeline import LLMDecomposer, NeuroSymbolicPlanner, WeightedAStar
+from nsplan.pipeline import (
+    DecompositionExample,
+    LLMDecomposer,
+    NeuroSymbolicPlanner,
+    WeightedAStar,
+)
 from nsplan.planners import Budget
 
 
@@ -90,7 +95,15 @@ def test_embedded_model_decomposition_runs_and_reports_honestly() -> None:
     model = make_model("embedded")
     try:
         ledger = UsageLedger()
-        dec = LLMDecomposer(model, max_tokens=40, reask=0, ledger=ledger)
+        # A short one-shot example keeps the prompt (and the test's time) small.
+        example = DecompositionExample(
+            problem_pddl="(define (problem ex) (:domain blocksworld-new) ...)",
+            plan=("(unstack b2 b1)", "(put-down b2 p1)"),
+            explanation="To reach (clear b1): (unstack b2 b1); then (put-down b2 p1).",
+            subgoals=(("(clear b1)",),),
+            source="test",
+        )
+        dec = LLMDecomposer(model, example=example, max_tokens=24, reask=0, ledger=ledger)
         planner = NeuroSymbolicPlanner(dec, WeightedAStar(weight=float("inf")), ledger=ledger)
         result = planner.solve(task, Budget(time_s=120))
     finally:
