@@ -122,6 +122,7 @@ def _build_fd(
         make_planner("fd", alias=p["alias"]),
         max_depth=0,
         eliminate=False,
+        pre_ground=False,
         val=p["val"],
         ledger=ledger,
         name="fd",

@@ -103,6 +103,7 @@ class NeuroSymbolicPlanner:
         subgoal_time_s: float | None = None,
         fallback: Planner | None = None,
         backtracks: int = 3,
+        pre_ground: bool = True,
         eliminate: bool = True,
         val: str | None = None,
         ledger: UsageLedger | None = None,
@@ -122,6 +123,7 @@ class NeuroSymbolicPlanner:
         self._subgoal_time_s = subgoal_time_s
         self._fallback = fallback
         self._backtracks = backtracks
+        self._pre_ground = pre_ground
         self._eliminate = eliminate
         self._val = val
         self._ledger = ledger
@@ -141,7 +143,9 @@ class NeuroSymbolicPlanner:
         run = _Run(task, deadline, budget.memory_mb, self._clock)
         # Ground once here: sub-tasks made from this task share its static grounding, so
         # each sub-problem only recomputes relaxed reachability (see Task.with_problem).
-        task.ground_all()
+        # Fast Downward alone on the whole task grounds for itself: no need then.
+        if self._pre_ground:
+            task.ground_all()
         decomposition = self._decompose(run, self.decomposer, task.init, task.goal)
         state: State | None = None
         if decomposition is not None:
