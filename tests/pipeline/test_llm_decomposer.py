@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from pipeline_support import ScriptedModel, generated
 
 from nsplan.grammars.literals import literal_list_grammar
 from nsplan.llm import UsageLedger
@@ -15,6 +14,7 @@ from nsplan.pipeline import (
     WeightedAStar,
 )
 from nsplan.planners import Budget
+from pipeline_support import ScriptedModel, generated
 
 
 def _run(answers: list[str], **kw: object):  # type: ignore[no-untyped-def]
@@ -36,6 +36,8 @@ def test_good_answer_becomes_subgoals_ending_with_goal() -> None:
     assert dec["ok"] and dec["subgoals"][-1] == [str(g) for g in task.goal]
     assert result.stats["llm_calls"] == 1 and result.stats["prompt_tokens"] == 10
     assert model.requests[0].grammar is not None
+    call = dec["calls"][0]
+    assert call["messages"][0]["content"] == model.requests[0].messages[0].content
 
 
 @pytest.mark.parametrize(

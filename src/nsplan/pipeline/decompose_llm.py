@@ -143,6 +143,11 @@ class LLMDecomposer:
                 {
                     "attempt": attempt,
                     "prompt_chars": sum(len(m.content) for m in messages),
+                    # The whole conversation once, then only what each re-ask added.
+                    "messages": [
+                        {"role": m.role, "content": m.content}
+                        for m in (messages if attempt == 0 else messages[-2:])
+                    ],
                     "answer": answer,
                     "finish_reason": completion.samples[0].finish_reason.value
                     if completion.samples
