@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("nsplan.cli.robot_cmd", "register_simulate"),
     "bench": ("nsplan.cli.bench_cmd", "register"),
     "report": ("nsplan.cli.bench_cmd", "register_report"),
+    "plan": ("nsplan.cli.plan_cmd", "register"),
 }
 
 EPILOG = (

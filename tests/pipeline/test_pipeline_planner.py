@@ -1,0 +1,142 @@
+"""The subgoal loop end to end: agenda decomposition, sub-plans, re-decomposition, validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from pipeline_support import generated
+
+from nsplan.model import validate
+from nsplan.pddl import load_task
+from nsplan.pipeline import (
+    STATS_KEYS,
+    AgendaDecomposer,
+    NeuroSymbolicPlanner,
+    NoDecomposer,
+    WeightedAStar,
+    make_method,
+)
+from nsplan.planners import Budget, Status
+
+IPC = Path(__file__).parent.parent / "data" / "ipc"
+
+
+@pytest.mark.parametrize(
+    "domain,n", [("blocksworld-new", 10), ("gripper-new", 10), ("barman-new", 10)]
+)
+def test_symbolic_agenda_solves_generated_problems(domain: str, n: int) -> None:
+    """symbolic:decomposer=agenda returns a plan the validator accepts, with the contract keys."""
+    task = generated(domain, n)
+    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=120))
+    assert result.plan is not None, result.details["failure_reason"]
+    assert validate(task, result.plan).valid
+    assert set(STATS_KEYS) <= set(result.stats)
+    assert result.details["failure_stage"] is None
+    trace = result.details["trace"]
+    assert trace["verdict"]["success"] and trace["validation"]["valid"]
+    assert trace["verdict"]["plan_length"] == len(result.plan)
+
+
+@pytest.mark.parametrize(
+    "problem", ["probBLOCKS-4-0.pddl", "probBLOCKS-4-1.pddl", "probBLOCKS-5-0.pddl"]
+)
+def test_symbolic_agenda_solves_ipc_blocksworld(problem: str) -> None:
+    """Real IPC blocksworld problems are solved with validated plans."""
+    task = load_task(IPC / "blocksworld" / "domain.pddl", IPC / "blocksworld" / problem)
+    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=60))
+    assert result.plan is not None and validate(task, result.plan).valid
+
+
+def test_too_small_budget_triggers_redecomposition() -> None:
+    """A sub-problem over its state budget is decomposed again and then solved."""
+    task = generated("blocksworld-new", 5)
+    tight = WeightedAStar(weight=float("inf"), max_states=200)
+    whole = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=0).solve(task, Budget(60))
+    assert whole.plan is None and whole.details["failure_stage"] == "planning"
+    planner = NeuroSymbolicPlanner(
+        NoDecomposer(), tight, max_depth=2, redecomposer=AgendaDecomposer()
+    )
+    result = planner.solve(task, Budget(time_s=60))
+    assert result.stats["redecompositions"] >= 1
+    assert result.plan is not None and validate(task, result.plan).valid
+    depths = {r["depth"] for r in result.details["trace"]["subgoals"]}
+    assert 1 in depths
+
+
+def test_unsolvable_goal_fails_in_planning_stage_and_names_subgoal() -> None:
+    """A goal no plan reaches is a clean failure of the planning stage, naming the subgoal."""
+    task = generated("blocksworld-new", 3)
+    from nsplan.model import Literal
+
+    bad = task.with_problem(goal=(Literal(("holding", ("b1",))), Literal(("hand-empty", ()))))
+    result = make_method("symbolic:decomposer=agenda").solve(bad, Budget(time_s=20))
+    assert result.plan is None and result.status is not Status.SOLVED_SATISFICING
+    assert result.details["failure_stage"] == "planning"
+    assert "subgoal" in result.details["failure_reason"]
+
+
+def test_action_elimination_never_lengthens_and_keeps_validity() -> None:
+    """Removing redundant steps keeps the plan valid and never makes it longer."""
+    from nsplan.pipeline import eliminate_actions
+
+    task = generated("blocksworld-new", 4)
+    plan = make_method("fd:alias=lama-first").solve(task, Budget(60)).plan
+    assert plan is not None
+    short = eliminate_actions(task, plan)
+    assert len(short) <= len(plan) and validate(task, short).valid
+
+
+class _DeadEndAfterFirst:
+    """Solves with the real search, but calls every sub-problem not starting at init a dead end."""
+
+    name = "dead-end"
+
+    def __init__(self, init: frozenset) -> None:  # type: ignore[type-arg]
+        self._init = init
+        self._search = WeightedAStar(weight=float("inf"))
+
+    def solve(self, task, budget):  # type: ignore[no-untyped-def]
+        from nsplan.planners import PlanResult
+
+        if task.init != self._init:
+            return PlanResult(Status.UNSOLVABLE, planner=self.name, message="dead end (scripted)")
+        return self._search.solve(task, budget)
+
+
+class _TwoSteps:
+    name = "two-steps"
+
+    def decompose(self, task, state, goal, budget):  # type: ignore[no-untyped-def]
+        from nsplan.pipeline import Decomposition
+
+        return Decomposition(((goal[0],), tuple(goal)), {"decomposer": self.name})
+
+
+def test_dead_end_after_a_subplan_backtracks_and_merges() -> None:
+    """A subgoal unreachable from the state a sub-plan left undoes that sub-plan and merges."""
+    task = generated("blocksworld-new", 4)
+    planner = NeuroSymbolicPlanner(_TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0)
+    result = planner.solve(task, Budget(time_s=30))
+    assert result.plan is not None and validate(task, result.plan).valid
+    assert result.stats["backtracks"] == 1
+    actions = [r.get("action") for r in result.details["trace"]["subgoals"]]
+    assert "backtracked" in actions
+    no_backtrack = NeuroSymbolicPlanner(
+        _TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0, backtracks=0
+    ).solve(task, Budget(time_s=30))
+    assert no_backtrack.plan is None and no_backtrack.details["failure_stage"] == "planning"
+
+
+def test_auto_hands_large_subproblems_to_fast_downward() -> None:
+    """A sub-problem the capped probe cannot solve goes to the next planner (here FD)."""
+    from nsplan.pipeline import AutoPlanner
+    from nsplan.planners import make_planner
+
+    task = generated("blocksworld-new", 5)
+    tiny = AutoPlanner([make_planner("fd", alias="lama-first")], probe_states=2)
+    result = tiny.solve(task, Budget(time_s=60))
+    assert result.plan is not None and validate(task, result.plan).valid
+    assert result.details["chosen"] == "fd" and result.details["probe"]["status"] == "out-of-memory"
+    roomy = AutoPlanner([make_planner("fd", alias="lama-first")]).solve(task, Budget(time_s=60))
+    assert roomy.details["chosen"] == "wastar"
