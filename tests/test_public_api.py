@@ -57,18 +57,6 @@ def test_library_never_prints_or_exits() -> None:
     assert not offenders, offenders
 
 
-#: Serialisers still named otherwise, in packages other helpers own (issue 9 item 4).
-PENDING_SERIALISERS = {
-    "model/validate.py:ValidationReport.to_json",
-    "llm/accounting.py:StageUsage.to_dict",
-    "llm/accounting.py:UsageLedger.to_dict",
-    "llm/cache.py:CacheStats.to_dict",
-    "llm/types.py:ModelIdentity.to_dict",
-    "llm/types.py:Usage.to_dict",
-    "llm/types.py:Completion.to_dict",
-    "llm/types.py:ModelInfo.to_dict",
-    "llm/types.py:Sample.to_dict",
-}
 
 
 def test_one_serialiser_name() -> None:
@@ -91,4 +79,4 @@ def test_one_serialiser_name() -> None:
                 ):
                     found.add(f"{path.relative_to(root).as_posix()}:{cls.name}.{item.name}")
     found.discard("llm/accounting.py:UsageLedger.record")  # a verb: adds a call to the ledger
-    assert found <= PENDING_SERIALISERS, sorted(found - PENDING_SERIALISERS)
+    assert not found, sorted(found)

@@ -133,7 +133,7 @@ def test_conditional_effects_move_contents() -> None:
 def test_json_verdict_shape() -> None:
     """The JSON verdict carries the 0-based index, 1-based step, action and preconditions."""
     task = fixture_task("blocksworld", "p01")
-    data = validate(task, Plan((PlanStep("put-down", ("c",)),))).to_json()
+    data = validate(task, Plan((PlanStep("put-down", ("c",)),))).to_record()
     assert data["valid"] is False
     assert data["failure"]["index"] == 0 and data["failure"]["step"] == 1
     assert data["failure"]["action"] == "(put-down c)"

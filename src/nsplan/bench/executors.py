@@ -1,6 +1,6 @@
 """Where work items run: local worker processes, or a Dask distributed cluster.
 
-Both executors run each item in a ``nsplan.bench.worker`` process, so that a runaway
+Both executors run each item in a ``python -m nsplan.bench`` process, so that a runaway
 problem can be killed (its whole process group: a Fast Downward search included) without
 taking the sweep down, and a crash of native code is a recorded failure of that item.
 
@@ -151,7 +151,7 @@ class LocalExecutor:
     clock: Callable[[], float] = time.monotonic
     hard_limit: Callable[[WorkItem], float] = hard_limit_s
     #: The worker's command line; the result descriptor's number is appended.
-    worker_command: Sequence[str] = (sys.executable, "-m", "nsplan.bench.worker")
+    worker_command: Sequence[str] = (sys.executable, "-m", "nsplan.bench")
 
     def __post_init__(self) -> None:
         if not 1 <= self.jobs <= 256:

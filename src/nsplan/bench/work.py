@@ -1,6 +1,6 @@
 """Run one work item: generate its problem, plan it with its method, validate, make the record.
 
-This runs inside a worker process (``nsplan.bench.worker``). A ``WorkContext`` keeps what is
+This runs inside a worker process (``python -m nsplan.bench``). A ``WorkContext`` keeps what is
 worth keeping between items of one worker: parsed domains, built planners and the model, so
 that a worker loads the embedded model once, not once per problem.
 

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     warnings = print_warnings(task, err)
     plan = read_plan(args.plan)
     report = validate(task, plan)
-    verdict: dict[str, Any] = {"nsplan": report.to_json(), "warnings": list(warnings)}
+    verdict: dict[str, Any] = {"nsplan": report.to_record(), "warnings": list(warnings)}
     valid = report.valid
     if args.val is not None:
         from nsplan.external.val import find_val, run_val  # the runner only when asked

@@ -64,7 +64,7 @@ class ValidationReport:
             unmet.append("the goal's condition")
         return "plan invalid: every step applies but goal literals are unmet: " + ", ".join(unmet)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_record(self) -> dict[str, Any]:
         """Return a JSON-ready dict (steps are 1-based in ``step`` and 0-based in ``index``)."""
         out: dict[str, Any] = {
             "valid": self.valid,

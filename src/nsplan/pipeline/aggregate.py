@@ -68,7 +68,7 @@ def validate_plan(task: Task, plan: Plan, val_binary: str | None = None) -> dict
     invalid verdict with the reason, never a silent pass.
     """
     report = validate(task, plan)
-    out: dict[str, Any] = {"valid": report.valid, "nsplan": report.to_json(), "val": None}
+    out: dict[str, Any] = {"valid": report.valid, "nsplan": report.to_record(), "val": None}
     if val_binary is not None:
         from nsplan.external.val import run_val
 

@@ -1,6 +1,6 @@
 """A sweep worker process: read work items as JSON lines, answer with one record line each.
 
-``python -m nsplan.bench.worker RESULT_FD`` reads items from stdin and writes records to
+``python -m nsplan.bench RESULT_FD`` reads items from stdin and writes records to
 the file descriptor RESULT_FD, not to stdout: native libraries (llama.cpp, Fast Downward's
 driver) may print on stdout, and a record stream must not be mixed with their output.
 The parent (``nsplan.bench.executors``) owns the limits: it kills this process's group when
