@@ -158,6 +158,7 @@ def test_bench_cli_bad_input_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFix
     cases = [
         ["--domains", "nosuch", "--methods", "fd"],
         ["--domains", "gripper-new", "--methods", "nosuch"],
+        ["--domains", "gripper-new", "--methods", "mcts:nosuch=3"],
         ["--domains", "gripper-new", "--methods", "fd", "--n", "9..2"],
         ["--domains", "gripper-new", "--methods", "fd", "--jobs", "0"],
     ]

@@ -84,7 +84,7 @@ def parse_methods(text: str) -> tuple[MethodSpec, ...]:
 
 
 def check_methods(specs: tuple[MethodSpec, ...]) -> None:
-    """Raise ConfigError naming the valid methods when a spec's name is not registered."""
+    """Raise ConfigError, before anything runs, for a method or parameter not registered."""
     from nsplan.pipeline import METHODS
 
     for spec in specs:
