@@ -88,8 +88,15 @@ def check_methods(specs: tuple[MethodSpec, ...]) -> None:
     from nsplan.pipeline import METHODS
 
     for spec in specs:
-        if spec.name not in METHODS:
+        method = METHODS.get(spec.name)
+        if method is None:
             raise ConfigError(f"unknown method {spec.name!r}; known: {', '.join(sorted(METHODS))}")
+        unknown = sorted({k.replace("-", "_") for k, _ in spec.params} - set(method.params))
+        if unknown:
+            raise ConfigError(
+                f"method {spec.name}: unknown parameter(s) {', '.join(unknown)}; "
+                f"valid: {', '.join(sorted(method.params))}"
+            )
 
 
 def build_planner(spec: MethodSpec, model: LanguageModel | None, seed: int) -> Planner:
