@@ -1,0 +1,230 @@
+"""A GBNF grammar for problem PDDL over one domain's predicates and types and a scene's objects.
+
+The grammar is what lets a 135M-parameter model write a problem that parses: it fixes the
+layout (``define``, ``:domain``, ``:objects``, ``:init``, ``:goal (and ...)``), allows only the
+domain's predicates with their arity, only the domain's types in declarations, and only the
+object names the scene mentions as arguments. It does not (cannot, in a context-free grammar)
+make the init true to the scene or tie arguments to the objects declared in the same answer;
+the checker after the model (``nsplan.pddl.parse_task``) still decides.
+
+Which names are objects: a scene is free text, so ``candidate_objects`` takes the identifiers
+that contain a digit (``b1``, ``shot3``, ``room4``, ``l0``) plus any word of the scene that the
+one-shot example or the domain uses as an object or constant (``left``, ``right``). Each
+candidate's type is guessed from the example (an object of the same name, or of the same
+letter stem: ``b7`` is a ``block`` when the example declares ``b1 - block``) or from a type
+named like its stem (``ball2`` is a ``ball``); a name whose type stays unknown may stand for an
+argument of any type. With no candidate at all the grammar falls back to any name token.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from nsplan.errors import PDDLSemanticError
+from nsplan.model.task import type_ancestors
+
+__all__ = ["DomainSignature", "candidate_objects", "domain_signature", "problem_grammar"]
+
+_DOMAIN_NAME = re.compile(r"\(\s*domain\s+([^\s()]+)\s*\)", re.IGNORECASE)
+_NAME_WITH_DIGIT = re.compile(r"(?<![a-z0-9_-])([a-z][a-z0-9_-]*\d[a-z0-9_]*)(?![a-z0-9_])")
+_WORD = re.compile(r"[a-z][a-z0-9_-]*")
+_STEM = re.compile(r"^([a-z_-]*[a-z])\d+$")
+
+
+@dataclass(frozen=True, slots=True)
+class DomainSignature:
+    """What a problem may name in one domain: types, predicates with argument types, constants.
+
+    ``types`` is ``(type, parent)`` pairs (parent None for a top type); ``predicates`` is
+    ``(name, ((types of arg 1), (types of arg 2), ...))`` pairs, several types meaning
+    ``either``. Sorted, so grammars and prompts do not depend on hash order.
+    """
+
+    name: str
+    types: tuple[tuple[str, str | None], ...]
+    predicates: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...]
+    constants: tuple[tuple[str, str], ...]
+
+    @property
+    def typed(self) -> bool:
+        """Tell whether the domain declares types (else objects are written untyped)."""
+        return bool(self.types)
+
+    def subtypes(self, typ: str) -> frozenset[str]:
+        """Return ``typ`` and every type below it."""
+        parents = dict(self.types)
+        return frozenset(t for t in set(parents) | {"object"} if typ in type_ancestors(parents, t))
+
+
+def domain_signature(domain_text: str) -> DomainSignature:
+    """Parse and check ``domain_text`` and read off what a problem of it may name.
+
+    Reads the domain through ``nsplan.pddl.parse_task`` with an empty problem, so the domain
+    is checked exactly as the problem will be; raises PDDLSyntaxError/PDDLSemanticError.
+    """
+    from nsplan.pddl import parse_task
+
+    match = _DOMAIN_NAME.search(domain_text)
+    if match is None:
+        raise PDDLSemanticError("the domain text has no (domain NAME) header")
+    name = match.group(1).lower()
+    task = parse_task(
+        domain_text, f"(define (problem empty) (:domain {name}) (:init) (:goal (and)))"
+    )
+    return DomainSignature(
+        name=task.domain_name,
+        types=tuple(sorted(task.types.items())),
+        predicates=tuple(sorted(task.predicates.items())),
+        constants=tuple(sorted((c, task.objects[c]) for c in task.constants)),
+    )
+
+
+def _stem(name: str) -> str | None:
+    m = _STEM.match(name)
+    return m.group(1) if m else None
+
+
+def candidate_objects(
+    scene: str,
+    signature: DomainSignature,
+    example_objects: Mapping[str, str] | None = None,
+) -> dict[str, str | None]:
+    """Return the scene's likely object names, in order of first mention, with guessed types.
+
+    See the module docstring for the reading. Domain constants are left out (the domain
+    declares them); a type is None when no guess fits.
+    """
+    text = scene.lower()
+    example = dict(example_objects or {})
+    constants = dict(signature.constants)
+    types = {t for t, _ in signature.types}
+    stems: dict[str, str | None] = {}
+    for obj, typ in sorted(example.items()):
+        stem = _stem(obj)
+        if stem is not None:
+            # A stem used for two types in the example says nothing.
+            stems[stem] = typ if stems.get(stem, typ) == typ else None
+    found: dict[int, str] = {}
+    for m in _NAME_WITH_DIGIT.finditer(text):
+        found.setdefault(m.start(), m.group(1))
+    for m in _WORD.finditer(text):
+        if m.group(0) in example:
+            found.setdefault(m.start(), m.group(0))
+    result: dict[str, str | None] = {}
+    for _, name in sorted(found.items()):
+        name = name.strip("-_")
+        if not name or name in result or name in constants:
+            continue
+        stem = _stem(name)
+        guess = example.get(name) or (stems.get(stem) if stem else None)
+        if guess is None and stem in types:
+            guess = stem
+        result[name] = guess
+    return result
+
+
+def _quote(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _rule(name: str) -> str:
+    return re.sub(r"[^a-z0-9-]", "-", name.lower())
+
+
+def problem_grammar(
+    signature: DomainSignature,
+    objects: Mapping[str, str | None],
+    *,
+    max_init: int | None = None,
+    max_goal: int | None = None,
+) -> str:
+    """Return a GBNF grammar for one problem of ``signature`` over the candidate ``objects``.
+
+    ``objects`` maps each candidate name to its guessed type or None (see
+    ``candidate_objects``); an empty mapping allows any name token. ``max_init`` and
+    ``max_goal`` bound the number of facts, so that a model that repeats itself stops
+    (defaults scale with the number of objects).
+    """
+    n_obj = max(len(objects), 4)
+    max_init = max_init if max_init is not None else min(6 * n_obj + 12, 400)
+    max_goal = max_goal if max_goal is not None else min(2 * n_obj + 4, 120)
+    rules: dict[str, str] = {}
+    types = sorted(t for t, _ in signature.types)
+    anyname = "anyname ::= [a-z] [a-z0-9_-]{0,20}"
+    free = not objects
+
+    def names_of(typ: str) -> list[str]:
+        """Objects that may fill an argument of ``typ``: its (sub)types' and the unknown ones."""
+        sub = signature.subtypes(typ)
+        return [o for o, t in objects.items() if t is None or t in sub] + [
+            c for c, t in signature.constants if t in sub
+        ]
+
+    def arg(types_: tuple[str, ...]) -> str | None:
+        key = "arg-" + "-or-".join(_rule(t) for t in types_)
+        if free:
+            return "anyname"
+        if key not in rules:
+            names = sorted({n for t in types_ for n in names_of(t)})
+            if not names:
+                return None
+            rules[key] = " | ".join(_quote(n) for n in names)
+        return key
+
+    atoms: list[str] = []
+    for pred, params in signature.predicates:
+        parts = [_quote(f"({pred}")]
+        ok = True
+        for param_types in params:
+            a = arg(param_types)
+            if a is None:
+                ok = False
+                break
+            parts += ['" "', a]
+        if not ok:
+            continue  # no candidate can fill an argument: the predicate cannot be written
+        parts.append('")"')
+        rname = f"atom-{_rule(pred)}"
+        rules[rname] = " ".join(parts)
+        atoms.append(rname)
+    rules["atom"] = " | ".join(atoms) if atoms else '"(" anyname ")"'
+
+    # Declarations: one line per type, listing objects of that type (or of unknown type).
+    if free:
+        decl_names = "anyname"
+    else:
+        rules["objname"] = " | ".join(_quote(o) for o in objects)
+        decl_names = "objname"
+    if signature.typed:
+        decls = []
+        for typ in types:
+            if free:
+                names_rule = "anyname"
+            else:
+                fits = [o for o, t in objects.items() if t is None or t == typ]
+                if not fits:
+                    continue
+                names_rule = f"name-{_rule(typ)}"
+                rules[names_rule] = " | ".join(_quote(o) for o in fits)
+            rname = f"decl-{_rule(typ)}"
+            rules[rname] = f'{names_rule} (" " {names_rule}){{0,{max(n_obj, 8)}}} " - {typ}"'
+            decls.append(rname)
+        rules["decl"] = " | ".join(decls)
+    else:
+        rules["decl"] = f'{decl_names} (" " {decl_names}){{0,{max(n_obj, 8)}}}'
+
+    # llama.cpp ends a rule at a newline outside parentheses: the root is one line.
+    head = [
+        f'root ::= "(define (problem " pname ")" nl "  (:domain {signature.name})" nl '
+        f'"  (:objects" (ws decl){{1,{max(len(types), 1) + 2}}} ")" nl '
+        f'"  (:init" (ws atom){{0,{max_init}}} ")" nl '
+        f'"  (:goal (and" (ws atom){{1,{max_goal}}} "))" nl ")"',
+        "pname ::= [a-z] [a-z0-9_-]{0,30}",
+        'nl ::= "\\n"',
+        'ws ::= "\\n    "',
+        anyname,
+    ]
+    body = [f"{name} ::= {rhs}" for name, rhs in rules.items()]
+    return "\n".join(head + body) + "\n"

@@ -1,0 +1,335 @@
+"""The CoT baseline: few-shot chain-of-thought, the model writes the whole plan, we validate it.
+
+The prompt holds the domain, two or three worked examples (a problem, a step-by-step
+reasoning, its plan) and the problem; the model reasons and writes the plan after ``Plan:``.
+Its answer is read leniently (every ``(name arg ...)`` line after ``Plan:``, or anywhere if
+there is no ``Plan:``) and checked with ``nsplan.model.validate``: the planner succeeds only if
+the plan is valid. Nothing is repaired or searched: that is what makes it the baseline.
+
+The worked examples of the benchmark domains ship as package data
+(``examples/<domain>/cot-<i>.json``): small generated problems solved optimally by the
+in-process breadth-first search, with the reasoning written mechanically from the plan
+(which facts each step makes true, which goal facts are done) by ``build_cot_example``, so
+that every claim in an example is true. A user's domain has no shipped examples; pass some
+(``build_cot_example`` over your own solved problems) or the prompt is zero-shot.
+
+Reading of "grammar-constrained" (``constrain=True``, backends that honour grammars): the
+answer is up to ``think_lines`` free lines of reasoning (no parentheses, so the reasoning
+cannot smuggle in actions), then ``Plan:``, then one to ``max_lines`` action lines over the
+task's action schemas with arguments of the right types. The model keeps room to think but
+the plan part always parses; whether it is valid is still up to the model.
+
+The model call cannot be interrupted: ``budget.time_s`` is compared after the call and an
+over-budget answer is still validated and reported, with ``details["over_budget"]``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+from nsplan.errors import ConfigError, ContextOverflowError
+from nsplan.llm.accounting import UsageLedger
+from nsplan.llm.backend import LanguageModel
+from nsplan.llm.cache import request_key
+from nsplan.llm.types import ChatMessage, Fallback, LLMRequest
+from nsplan.model.atoms import atom_str
+from nsplan.model.plan import Plan, PlanStep
+from nsplan.model.task import Task
+from nsplan.model.validate import validate
+from nsplan.pipeline.formulation_examples import load_prompt
+from nsplan.planners.base import Budget, PlanResult, Status
+
+__all__ = ["CoTExample", "CoTPlanner", "build_cot_example", "cot_plan_grammar", "load_cot_examples"]
+
+STAGE = "cot"
+_ACTION_LINE = re.compile(
+    r"\(\s*([a-z][a-z0-9_-]*)((?:\s+[a-z0-9][a-z0-9_-]*)*)\s*\)", re.IGNORECASE
+)
+_PLAN_MARK = re.compile(r"^\s*plan\s*:", re.IGNORECASE | re.MULTILINE)
+
+
+@dataclass(frozen=True, slots=True)
+class CoTExample:
+    """A worked example: a problem, a step-by-step reasoning and its (valid) plan."""
+
+    domain: str
+    problem_pddl: str
+    reasoning: str
+    plan: tuple[str, ...]
+    source: str = ""
+
+    def to_record(self) -> dict[str, Any]:
+        """Return a JSON-able form (also the shipped file format)."""
+        return {
+            "domain": self.domain,
+            "problem_pddl": self.problem_pddl,
+            "reasoning": self.reasoning,
+            "plan": list(self.plan),
+            "source": self.source,
+        }
+
+    @classmethod
+    def from_record(cls, data: Any, source: str = "") -> CoTExample:
+        """Rebuild from ``to_record`` output; raises ConfigError if it is not that shape."""
+        try:
+            return cls(
+                domain=str(data["domain"]),
+                problem_pddl=str(data["problem_pddl"]),
+                reasoning=str(data["reasoning"]),
+                plan=tuple(str(s) for s in data["plan"]),
+                source=str(data.get("source", "")) or source,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"not a CoT example ({source}): {exc}") from exc
+
+
+def build_cot_example(task: Task, plan: Plan, source: str = "") -> CoTExample:
+    """Write the reasoning of a solved problem from its plan: true by construction.
+
+    Raises ConfigError if the plan is not valid for the task (an example must not lie).
+    """
+    report = validate(task, plan)
+    if not report.valid:
+        raise ConfigError(f"a CoT example needs a valid plan: {report.describe()}")
+    goal = " ".join(str(g) for g in task.goal)
+    unmet = " ".join(str(g) for g in task.unmet_goals(task.init))
+    lines = [f"The goal is {goal}. Not yet true: {unmet}."]
+    state = task.init
+    for i, step in enumerate(plan, start=1):
+        action = task.ground(step.name, step.args)
+        nxt = action.apply(state)
+        added = " ".join(atom_str(a) for a in sorted(nxt - state))
+        done = [str(g) for g in task.goal if g.atom in nxt - state and g.positive]
+        note = f"; goal fact {' '.join(done)} is now true" if done else ""
+        lines.append(f"Step {i}: {step} makes {added or 'nothing new'} true{note}.")
+        state = nxt
+    lines.append("Now every goal fact holds.")
+    return CoTExample(
+        domain=task.domain_name,
+        problem_pddl=task.problem_pddl().strip(),
+        reasoning="\n".join(lines),
+        plan=tuple(str(s) for s in plan),
+        source=source,
+    )
+
+
+def load_cot_examples(domain_name: str) -> tuple[CoTExample, ...]:
+    """Return the shipped worked examples of a benchmark domain (registry name), maybe none."""
+    out: list[CoTExample] = []
+    folder = resources.files("nsplan.pipeline").joinpath(f"examples/{domain_name}")
+    for i in range(1, 10):
+        ref = folder.joinpath(f"cot-{i}.json")
+        try:
+            text = ref.read_text("utf-8")
+        except (FileNotFoundError, OSError):
+            break
+        out.append(CoTExample.from_record(json.loads(text), f"examples/{domain_name}/cot-{i}.json"))
+    return tuple(out)
+
+
+def _examples_for(task: Task) -> tuple[CoTExample, ...]:
+    """Shipped examples whose registry domain is this task's domain (matched by text)."""
+    from nsplan.domains import DOMAINS
+    from nsplan.pipeline.formulation_examples import _normalise
+
+    key = _normalise(task.domain_pddl)
+    for name in sorted(DOMAINS):
+        if _normalise(DOMAINS[name].domain_pddl) == key:
+            return load_cot_examples(name)
+    return ()
+
+
+def _q(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def cot_plan_grammar(task: Task, *, think_lines: int = 4, max_lines: int = 40) -> str:
+    """Return the GBNF of a CoT answer: free reasoning lines, ``Plan:``, typed action lines.
+
+    Private to the CoT baseline until ``nsplan.grammars.plan`` lands (the plan part is the
+    same idea: one action per line over the schemas, arguments of the parameter's types).
+    """
+    rules: dict[str, str] = {}
+    actions: list[str] = []
+    for name in sorted(task.schemas):
+        schema = task.schemas[name]
+        parts = [_q(f"({name}")]
+        ok = True
+        for param in schema.params:
+            key = "obj-" + "-or-".join(re.sub(r"[^a-z0-9-]", "-", t) for t in param.types)
+            if key not in rules:
+                objs = sorted({o for t in param.types for o in task.objects_of_type.get(t, ())})
+                if not objs:
+                    ok = False
+                    break
+                rules[key] = " | ".join(_q(o) for o in objs)
+            parts += ['" "', key]
+        if ok:
+            rname = "act-" + re.sub(r"[^a-z0-9-]", "-", name)
+            rules[rname] = " ".join(parts + ['")\\n"'])
+            actions.append(rname)
+    if not actions:
+        raise ConfigError(f"task {task.name} has no action that its objects can instantiate")
+    head = [
+        f'root ::= think{{0,{think_lines}}} "Plan:\\n" step{{1,{max_lines}}}',
+        'think ::= [^\\n()] [^\\n()]{0,160} "\\n"',
+        "step ::= " + " | ".join(actions),
+    ]
+    return "\n".join(head + [f"{k} ::= {v}" for k, v in rules.items()]) + "\n"
+
+
+def parse_answer(answer: str) -> tuple[PlanStep, ...]:
+    """Read the action lines of an answer: after the last ``Plan:`` if any, else anywhere."""
+    marks = list(_PLAN_MARK.finditer(answer))
+    body = answer[marks[-1].end() :] if marks else answer
+    return tuple(
+        PlanStep(m.group(1).lower(), tuple(m.group(2).lower().split()))
+        for m in _ACTION_LINE.finditer(body)
+    )
+
+
+def _strip_comments(pddl: str) -> str:
+    lines = (re.sub(r";.*", "", line).rstrip() for line in pddl.splitlines())
+    return "\n".join(line for line in lines if line.strip())
+
+
+class CoTPlanner:
+    """The CoT baseline as a ``Planner``: one model call, the plan parsed and validated."""
+
+    def __init__(
+        self,
+        model: LanguageModel,
+        *,
+        examples: Sequence[CoTExample] | None = None,
+        n_examples: int = 2,
+        constrain: bool = True,
+        max_tokens: int = 768,
+        seed: int = 0,
+        ledger: UsageLedger | None = None,
+        max_lines: int = 40,
+    ) -> None:
+        if not 0 <= n_examples <= 3:
+            raise ConfigError(
+                f"n_examples must be 0..3 (the paper uses two or three), not {n_examples}"
+            )
+        self._model = model
+        self._examples = tuple(examples) if examples is not None else None
+        self._n_examples = n_examples
+        self._constrain = constrain
+        self._max_tokens = max_tokens
+        self._seed = seed
+        self._ledger = ledger
+        self._max_lines = max_lines
+        self._prompt = load_prompt("cot")
+
+    @property
+    def name(self) -> str:
+        """Return the planner's record name."""
+        return "cot"
+
+    def _messages(self, task: Task, examples: Sequence[CoTExample]) -> tuple[ChatMessage, ...]:
+        shown = "\n".join(
+            self._prompt.fill(
+                "example",
+                problem=ex.problem_pddl.strip(),
+                reasoning=ex.reasoning.strip(),
+                plan="\n".join(ex.plan),
+            )
+            + "\n"
+            for ex in examples
+        )
+        user = self._prompt.fill(
+            "user",
+            domain=_strip_comments(task.domain_pddl),
+            examples=shown,
+            problem=task.problem_pddl().strip(),
+        )
+        return (ChatMessage("system", self._prompt.fill("system")), ChatMessage("user", user))
+
+    def solve(self, task: Task, budget: Budget) -> PlanResult:
+        """Ask for a plan with chain-of-thought and validate it; success only if valid."""
+        start = time.perf_counter()
+        examples = list(self._examples if self._examples is not None else _examples_for(task))
+        examples = examples[: self._n_examples]
+        model = self._ledger.meter(self._model, STAGE) if self._ledger is not None else self._model
+        grammar = cot_plan_grammar(task, max_lines=self._max_lines) if self._constrain else None
+        details: dict[str, Any] = {"prompt_version": self._prompt.version, "constrained": False}
+        stats = {"llm_calls": 0, "prompt_tokens": 0, "completion_tokens": 0, "llm_time_s": 0.0}
+        completion = None
+        keys: list[str] = []
+        while True:
+            request = LLMRequest(
+                messages=self._messages(task, examples),
+                temperature=0.0,
+                seed=self._seed,
+                max_tokens=self._max_tokens,
+                grammar=grammar,
+            )
+            keys.append(request_key(self._model.identity, request))
+            try:
+                completion = model.complete(request)
+                break
+            except ContextOverflowError as exc:
+                stats["llm_calls"] += 1
+                if not examples:
+                    details["failure_reason"] = f"context overflow: {exc}"
+                    break
+                examples.pop()  # fewer examples rather than no answer; recorded below
+        details["examples_used"] = [ex.source for ex in examples]
+        details["request_keys"] = keys
+        if completion is None:
+            return self._result(Status.ERROR, None, start, stats, details, budget)
+        sample = completion.samples[0]
+        stats["llm_calls"] += 1
+        stats["prompt_tokens"] += completion.usage.prompt_tokens
+        stats["completion_tokens"] += completion.usage.completion_tokens
+        stats["llm_time_s"] += completion.usage.wall_time_s
+        details["constrained"] = (
+            grammar is not None and Fallback.NO_GRAMMAR not in completion.fallbacks
+        )
+        details["raw_answer"] = sample.text
+        details["finish_reason"] = sample.finish_reason.value
+        steps = parse_answer(sample.text)
+        details["parsed_actions"] = [str(s) for s in steps]
+        if not steps:
+            details["failure_reason"] = (
+                "empty answer" if not sample.text.strip() else "no action line in the answer"
+            )
+            return self._result(Status.UNSOLVED_INCOMPLETE, None, start, stats, details, budget)
+        plan = Plan(steps)
+        report = validate(task, plan)
+        details["validation"] = report.to_json()
+        if report.valid:
+            return self._result(Status.SOLVED_SATISFICING, plan, start, stats, details, budget)
+        details["first_invalid_step"] = report.failure.index if report.failure is not None else None
+        details["failure_reason"] = report.describe()
+        return self._result(Status.UNSOLVED_INCOMPLETE, None, start, stats, details, budget)
+
+    def _result(
+        self,
+        status: Status,
+        plan: Plan | None,
+        start: float,
+        stats: dict[str, float],
+        details: dict[str, Any],
+        budget: Budget,
+    ) -> PlanResult:
+        wall = time.perf_counter() - start
+        details["over_budget"] = budget.time_s is not None and wall > budget.time_s
+        return PlanResult(
+            status=status,
+            plan=plan,
+            cost=float(len(plan)) if plan is not None else None,
+            wall_time_s=wall,
+            stats=stats,
+            planner="cot",
+            config=f"examples={len(details.get('examples_used', []))},constrain={self._constrain}",
+            message=str(details.get("failure_reason", "")),
+            details=details,
+        )

@@ -1,0 +1,225 @@
+"""Prompt files and one-shot formulation examples: versioned package data, not code strings.
+
+A prompt file (``prompts/<name>.txt``) starts with ``version: <name>-<n>`` and holds sections
+``=== section ===`` whose text uses ``$placeholders`` (``string.Template``); the version goes
+into every record, and the text into every cache key, so changing a prompt never replays an
+old answer.
+
+A formulation example is a scene and a goal with the problem PDDL that encodes them. The
+benchmark domains ship one each (``examples/<domain>/formulation.json``), made from a small
+generated problem and checked by a test against the generator and the domain. A user's own
+domain gets a *synthetic* example (``synthetic_example``): objects named after their types,
+a few well-typed facts and a goal, with the scene written as a plain list of those facts.
+It teaches the answer format and the domain's vocabulary, not the meaning of the domain.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from string import Template
+from typing import Any
+
+from nsplan.errors import ConfigError, NsplanError
+
+__all__ = [
+    "FormulationExample",
+    "PromptTemplate",
+    "formulation_example",
+    "load_prompt",
+    "synthetic_example",
+]
+
+_SECTION = re.compile(r"^=== ([a-z0-9-]+) ===$", re.MULTILINE)
+
+
+@dataclass(frozen=True, slots=True)
+class PromptTemplate:
+    """One prompt file: its version and its named sections."""
+
+    name: str
+    version: str
+    sections: tuple[tuple[str, str], ...]
+
+    def section(self, key: str) -> str:
+        """Return one section's raw text; raises ConfigError if the file lacks it."""
+        for name, text in self.sections:
+            if name == key:
+                return text
+        raise ConfigError(f"prompt {self.name!r} has no section {key!r}")
+
+    def fill(self, key: str, **values: str) -> str:
+        """Fill one section's ``$placeholders``; a missing value is a ConfigError."""
+        try:
+            return Template(self.section(key)).substitute(values).strip("\n")
+        except (KeyError, ValueError) as exc:
+            raise ConfigError(f"prompt {self.name!r} section {key!r}: {exc}") from exc
+
+
+def load_prompt(name: str) -> PromptTemplate:
+    """Read ``prompts/<name>.txt`` from the package; raises ConfigError when malformed."""
+    try:
+        text = resources.files("nsplan.pipeline").joinpath(f"prompts/{name}.txt").read_text("utf-8")
+    except (FileNotFoundError, OSError) as exc:
+        raise ConfigError(f"no prompt file {name!r}") from exc
+    first, _, rest = text.partition("\n")
+    if not first.startswith("version: "):
+        raise ConfigError(f"prompt {name!r} must start with a 'version: ...' line")
+    parts = _SECTION.split(rest)
+    sections = tuple((parts[i], parts[i + 1]) for i in range(1, len(parts) - 1, 2))
+    return PromptTemplate(name, first.removeprefix("version: ").strip(), sections)
+
+
+@dataclass(frozen=True, slots=True)
+class FormulationExample:
+    """A one-shot example: scene and goal texts and the problem PDDL that encodes them.
+
+    ``objects`` maps the example's object names to their types; the grammar uses it to guess
+    the types of similarly named objects in a new scene. ``source`` says where it came from.
+    """
+
+    domain: str
+    scene: str
+    goal: str
+    problem_pddl: str
+    objects: tuple[tuple[str, str], ...] = ()
+    source: str = ""
+
+    def to_record(self) -> dict[str, Any]:
+        """Return a JSON-able form (also the shipped file format)."""
+        return {
+            "domain": self.domain,
+            "scene": self.scene,
+            "goal": self.goal,
+            "problem_pddl": self.problem_pddl,
+            "objects": [list(p) for p in self.objects],
+            "source": self.source,
+        }
+
+    @classmethod
+    def from_record(cls, data: Any, source: str = "") -> FormulationExample:
+        """Rebuild from ``to_record`` output; raises ConfigError if it is not that shape."""
+        try:
+            return cls(
+                domain=str(data["domain"]),
+                scene=str(data["scene"]),
+                goal=str(data["goal"]),
+                problem_pddl=str(data["problem_pddl"]),
+                objects=tuple((str(o), str(t)) for o, t in data.get("objects", ())),
+                source=str(data.get("source", source)) or source,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(
+                f"not a formulation example{f' ({source})' if source else ''}: {exc}"
+            ) from exc
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> FormulationExample:
+        """Read a user's example file (the JSON of ``to_record``)."""
+        try:
+            data = json.loads(Path(path).read_text("utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"cannot read formulation example {path}: {exc}") from exc
+        return cls.from_record(data, str(path))
+
+
+def _shipped(folder: str) -> FormulationExample | None:
+    ref = resources.files("nsplan.pipeline").joinpath(f"examples/{folder}/formulation.json")
+    try:
+        text = ref.read_text("utf-8")
+    except (FileNotFoundError, OSError):
+        return None
+    return FormulationExample.from_record(json.loads(text), f"examples/{folder}/formulation.json")
+
+
+def formulation_example(domain_text: str, rng: random.Random | None = None) -> FormulationExample:
+    """Return the shipped example of a benchmark domain, else a synthetic one.
+
+    A benchmark domain is recognised by its text (the registry's domain PDDL, whitespace and
+    comments aside), not only its name, so an edited copy of a benchmark domain gets the
+    synthetic example rather than one that may no longer fit it.
+    """
+    from nsplan.domains import DOMAINS
+
+    key = _normalise(domain_text)
+    for name in sorted(DOMAINS):
+        if _normalise(DOMAINS[name].domain_pddl) == key:
+            shipped = _shipped(name)
+            if shipped is not None:
+                return shipped
+    return synthetic_example(domain_text, rng or random.Random(0))
+
+
+def _normalise(pddl: str) -> str:
+    no_comments = re.sub(r";[^\n]*", "", pddl.lower())
+    return " ".join(no_comments.replace("(", " ( ").replace(")", " ) ").split())
+
+
+def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExample:
+    """Build an example for any domain: typed objects, a few random facts, a one-fact goal.
+
+    Objects are named after their types (``block1``, ``block2``), two per leaf type (at most
+    eight); the initial state holds one random well-typed fact per predicate and the goal is
+    one fact of an action-changed predicate that is not initially true. The scene lists the
+    facts in words-free form ("on block1 block2 holds"), so it cannot mislead about meaning.
+    """
+    from nsplan.grammars.problem import domain_signature
+    from nsplan.pddl import parse_task
+
+    sig = domain_signature(domain_text)
+    parents = {p for _, p in sig.types if p is not None}
+    leaves = [t for t, _ in sig.types if t not in parents] or ["object"]
+    objects: list[tuple[str, str]] = []
+    for typ in leaves[:4]:
+        stem = re.sub(r"[^a-z]", "", typ) or "obj"
+        objects += [(f"{stem}{i}", typ) for i in (1, 2)]
+    consts = list(sig.constants)
+
+    def fits(typ: str) -> list[str]:
+        sub = sig.subtypes(typ)
+        return [o for o, t in objects + consts if t in sub or not sig.typed]
+
+    init: list[str] = []
+    candidates: list[str] = []
+    for pred, params in sig.predicates:
+        choices = [sorted({o for t in ts for o in fits(t)}) for ts in params]
+        if any(not c for c in choices):
+            continue
+        for _ in range(2):
+            args = [rng.choice(c) for c in choices]
+            fact = f"({pred}{''.join(' ' + a for a in args)})"
+            (init if not init or rng.random() < 0.5 else candidates).append(fact)
+    init = sorted(set(init))
+    goal = sorted(set(candidates) - set(init))[:1] or init[:1]
+    name = "example"
+    if sig.typed:
+        decl = "\n".join(
+            f"    {' '.join(o for o, t in objects if t == typ)} - {typ}"
+            for typ in dict.fromkeys(t for _, t in objects)
+        )
+    else:
+        decl = "    " + " ".join(o for o, _ in objects)
+    problem = (
+        f"(define (problem {name})\n  (:domain {sig.name})\n  (:objects\n{decl})\n"
+        f"  (:init\n{''.join(f'    {f}{chr(10)}' for f in init).rstrip()})\n"
+        f"  (:goal (and\n{''.join(f'    {f}{chr(10)}' for f in goal).rstrip()}))\n)"
+    )
+    try:
+        parse_task(domain_text, problem)
+    except NsplanError as exc:  # pragma: no cover - the construction is checked by tests
+        raise ConfigError(f"cannot build a formulation example for {sig.name}: {exc}") from exc
+    names = ", ".join(f"{o} ({t})" for o, t in objects)
+    scene = f"The objects are {names}. These facts hold: " + "; ".join(f[1:-1] for f in init) + "."
+    goal_text = "Make these facts hold: " + "; ".join(f[1:-1] for f in goal) + "."
+    return FormulationExample(
+        domain=sig.name,
+        scene=scene,
+        goal=goal_text,
+        problem_pddl=problem,
+        objects=tuple(objects),
+        source="synthetic",
+    )
