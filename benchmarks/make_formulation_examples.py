@@ -1,3 +1,8 @@
+"""Regenerate the shipped formulation and CoT examples (src/nsplan/pipeline/examples/).
+
+Output is deterministic; tests/pipeline/test_cot.py checks the shipped files.
+"""
+
 import json
 import pathlib
 import time
@@ -45,7 +50,8 @@ for name in sorted(DOMAINS):
         c = build_cot_example(
             task,
             r.plan,
-            f"examples/{name}/cot-{i}.json: generated {q.name}, plan by fd seq-opt-lmcut (optimal, {len(r.plan)} steps)",
+            f"examples/{name}/cot-{i}.json: generated {q.name}, "
+            f"plan by fd seq-opt-lmcut (optimal, {len(r.plan)} steps)",
         )
         (d / f"cot-{i}.json").write_text(json.dumps(c.to_record(), indent=2) + "\n")
         print(name, i, len(r.plan), round(time.time() - t, 1), len(c.reasoning))

@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-PACKAGES = ["nsplan", "nsplan.model", "nsplan.pddl"]
+PACKAGES = ["nsplan", "nsplan.model", "nsplan.pddl", "nsplan.pipeline", "nsplan.grammars"]
 
 
 @pytest.mark.parametrize("name", PACKAGES)

@@ -213,6 +213,7 @@ class CoTPlanner:
         seed: int = 0,
         ledger: UsageLedger | None = None,
         max_lines: int = 40,
+        think_lines: int = 4,
     ) -> None:
         if not 0 <= n_examples <= 3:
             raise ConfigError(
@@ -226,6 +227,7 @@ class CoTPlanner:
         self._seed = seed
         self._ledger = ledger
         self._max_lines = max_lines
+        self._think_lines = think_lines
         self._prompt = load_prompt("cot")
 
     @property
@@ -258,7 +260,11 @@ class CoTPlanner:
         examples = list(self._examples if self._examples is not None else _examples_for(task))
         examples = examples[: self._n_examples]
         model = self._ledger.meter(self._model, STAGE) if self._ledger is not None else self._model
-        grammar = cot_plan_grammar(task, max_lines=self._max_lines) if self._constrain else None
+        grammar = (
+            cot_plan_grammar(task, think_lines=self._think_lines, max_lines=self._max_lines)
+            if self._constrain
+            else None
+        )
         details: dict[str, Any] = {"prompt_version": self._prompt.version, "constrained": False}
         stats = {"llm_calls": 0, "prompt_tokens": 0, "completion_tokens": 0, "llm_time_s": 0.0}
         completion = None
