@@ -18,12 +18,13 @@ for name in sorted(DOMAINS):
     D = get_domain(name)
     n = 1 if "barman" in name else max(D.min_n, 2)
     p = D.generate(n=n, seed=99, index=0)
-    parse_task(D.domain_pddl, p.problem_pddl)
+    # Shown in nsplan's writer layout, the layout the problem grammar enforces.
+    canonical = parse_task(D.domain_pddl, p.problem_pddl).problem_pddl()
     ex = FormulationExample(
         domain=D.pddl_domain_name,
         scene=p.scene_text,
         goal=p.goal_text,
-        problem_pddl=p.problem_pddl,
+        problem_pddl=canonical,
         objects=p.objects,
         source=f"examples/{name}/formulation.json: generated {p.name} (n={n}, seed=99, index=0)",
     )

@@ -111,5 +111,12 @@ def test_shipped_examples_are_valid(name: str) -> None:
     form = json.loads(folder.joinpath("formulation.json").read_text("utf-8"))
     n = 1 if "barman" in name else max(dom.min_n, 2)
     truth = dom.generate(n=n, seed=99, index=0)
-    assert form["problem_pddl"] == truth.problem_pddl
+    shown = parse_task(dom.domain_pddl, form["problem_pddl"])
+    true_task = parse_task(dom.domain_pddl, truth.problem_pddl)
+    assert shown.problem_pddl() == form["problem_pddl"]  # in the writer's (grammar's) layout
+    assert (shown.objects, shown.init, shown.goal) == (
+        true_task.objects,
+        true_task.init,
+        true_task.goal,
+    )
     assert form["scene"] == truth.scene_text and form["goal"] == truth.goal_text

@@ -248,3 +248,17 @@ def test_accuracy_matching_scales() -> None:
     ren = dict(zip(names, reversed(names), strict=True))
     renamed = re.sub(r"\bb\d+\b", lambda m: ren[m.group(0)], p.problem_pddl)
     assert formulation_accuracy(parse_task(d.domain_pddl, renamed), truth).exact
+
+
+@pytest.mark.parametrize("folder", ("lights", "briefcase", "gripper"))
+def test_synthetic_examples_check(folder: str) -> None:
+    """The synthetic example of any test domain is a problem that checks against it, with a
+    goal that does not already hold, and it is the same for the same seed."""
+    from nsplan.pipeline import synthetic_example
+    from nsplan.pipeline.formulation import check_problem
+
+    domain = (DATA / folder / "domain.pddl").read_text()
+    ex = synthetic_example(domain, random.Random(1))
+    task, error = check_problem(domain, ex.problem_pddl)
+    assert error is None and task is not None
+    assert synthetic_example(domain, random.Random(1)) == ex

@@ -137,69 +137,68 @@ def problem_grammar(
     signature: DomainSignature,
     objects: Mapping[str, str | None],
     *,
-    max_init: int | None = None,
     max_goal: int | None = None,
 ) -> str:
     """Return a GBNF grammar for one problem of ``signature`` over the candidate ``objects``.
 
     ``objects`` maps each candidate name to its guessed type or None (see
-    ``candidate_objects``); an empty mapping allows any name token. ``max_init`` and
-    ``max_goal`` bound the number of facts, so that a model that repeats itself stops
-    (defaults scale with the number of objects).
+    ``candidate_objects``); an empty mapping allows any name token. The layout is exactly
+    what ``nsplan.pddl.write_problem`` writes (the prompt's example is shown in that form):
+    one ``NAMES - TYPE`` line per type in sorted order, initial facts grouped by predicate in
+    sorted order, each predicate at most as many times as it has distinct candidate atoms
+    (a 0-ary fact once), and the goal as a conjunction on one line of at most ``max_goal``
+    facts. The per-predicate bounds are what stop a small model that repeats one fact.
     """
     n_obj = max(len(objects), 4)
-    max_init = max_init if max_init is not None else min(6 * n_obj + 12, 400)
+    cap = 3 * n_obj + 4
     max_goal = max_goal if max_goal is not None else min(2 * n_obj + 4, 120)
     rules: dict[str, str] = {}
-    types = sorted(t for t, _ in signature.types)
-    anyname = "anyname ::= [a-z] [a-z0-9_-]{0,20}"
     free = not objects
+    rules_head: list[str] = []
 
     def names_of(typ: str) -> list[str]:
         """Objects that may fill an argument of ``typ``: its (sub)types' and the unknown ones."""
         sub = signature.subtypes(typ)
-        return [o for o, t in objects.items() if t is None or t in sub] + [
+        return [o for o, t in objects.items() if t is None or t in sub or not signature.typed] + [
             c for c, t in signature.constants if t in sub
         ]
 
-    def arg(types_: tuple[str, ...]) -> str | None:
-        key = "arg-" + "-or-".join(_rule(t) for t in types_)
+    def arg(types_: tuple[str, ...]) -> tuple[str, int] | None:
         if free:
-            return "anyname"
-        if key not in rules:
-            names = sorted({n for t in types_ for n in names_of(t)})
-            if not names:
-                return None
-            rules[key] = " | ".join(_quote(n) for n in names)
-        return key
+            return "anyname", cap
+        key = "arg-" + "-or-".join(_rule(t) for t in types_)
+        names = sorted({n for t in types_ for n in names_of(t)})
+        if not names:
+            return None
+        rules[key] = " | ".join(_quote(n) for n in names)
+        return key, len(names)
 
+    init_parts: list[str] = []
     atoms: list[str] = []
     for pred, params in signature.predicates:
         parts = [_quote(f"({pred}")]
+        count = 1
         ok = True
         for param_types in params:
             a = arg(param_types)
             if a is None:
                 ok = False
                 break
-            parts += ['" "', a]
+            parts += ['" "', a[0]]
+            count *= a[1]
         if not ok:
             continue  # no candidate can fill an argument: the predicate cannot be written
         parts.append('")"')
         rname = f"atom-{_rule(pred)}"
         rules[rname] = " ".join(parts)
         atoms.append(rname)
+        init_parts.append(f"(ws {rname}){{0,{min(count, cap)}}}")
     rules["atom"] = " | ".join(atoms) if atoms else '"(" anyname ")"'
+    rules["init"] = " ".join(init_parts) if init_parts else '""'
 
-    # Declarations: one line per type, listing objects of that type (or of unknown type).
-    if free:
-        decl_names = "anyname"
-    else:
-        rules["objname"] = " | ".join(_quote(o) for o in objects)
-        decl_names = "objname"
     if signature.typed:
         decls = []
-        for typ in types:
+        for typ in sorted(t for t, _ in signature.types):
             if free:
                 names_rule = "anyname"
             else:
@@ -207,24 +206,27 @@ def problem_grammar(
                 if not fits:
                     continue
                 names_rule = f"name-{_rule(typ)}"
-                rules[names_rule] = " | ".join(_quote(o) for o in fits)
+                rules[names_rule] = " | ".join(_quote(o) for o in sorted(fits))
             rname = f"decl-{_rule(typ)}"
-            rules[rname] = f'{names_rule} (" " {names_rule}){{0,{max(n_obj, 8)}}} " - {typ}"'
-            decls.append(rname)
-        rules["decl"] = " | ".join(decls)
+            rules[rname] = f'{names_rule} (" " {names_rule}){{0,{n_obj}}} " - {typ}"'
+            decls.append(f"(ws {rname})?")
+        rules["decls"] = " ".join(decls) if decls else '""'
     else:
-        rules["decl"] = f'{decl_names} (" " {decl_names}){{0,{max(n_obj, 8)}}}'
+        if free:
+            rules["decls"] = f'ws anyname (" " anyname){{0,{cap}}}'
+        else:
+            rules["objname"] = " | ".join(_quote(o) for o in sorted(objects))
+            rules["decls"] = f'ws objname (" " objname){{0,{n_obj}}}'
 
     # llama.cpp ends a rule at a newline outside parentheses: the root is one line.
-    head = [
+    rules_head = [
         f'root ::= "(define (problem " pname ")" nl "  (:domain {signature.name})" nl '
-        f'"  (:objects" (ws decl){{1,{max(len(types), 1) + 2}}} ")" nl '
-        f'"  (:init" (ws atom){{0,{max_init}}} ")" nl '
-        f'"  (:goal (and" (ws atom){{1,{max_goal}}} "))" nl ")"',
+        '"  (:objects" decls nl "  )" nl "  (:init" init nl "  )" nl '
+        f'"  (:goal (and" (" " atom){{1,{max_goal}}} "))" nl ")"',
         "pname ::= [a-z] [a-z0-9_-]{0,30}",
         'nl ::= "\\n"',
         'ws ::= "\\n    "',
-        anyname,
+        "anyname ::= [a-z] [a-z0-9_-]{0,20}",
     ]
     body = [f"{name} ::= {rhs}" for name, rhs in rules.items()]
-    return "\n".join(head + body) + "\n"
+    return "\n".join(rules_head + body) + "\n"

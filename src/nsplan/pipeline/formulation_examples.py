@@ -15,6 +15,7 @@ It teaches the answer format and the domain's vocabulary, not the meaning of the
 
 from __future__ import annotations
 
+import itertools
 import json
 import random
 import re
@@ -164,7 +165,8 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
 
     Objects are named after their types (``block1``, ``block2``), two per leaf type (at most
     eight); the initial state holds one random well-typed fact per predicate and the goal is
-    one fact of an action-changed predicate that is not initially true. The scene lists the
+    one fact of an action-changed predicate that is not initially true (ConfigError if the
+    domain has none). The scene lists the
     facts in words-free form ("on block1 block2 holds"), so it cannot mislead about meaning.
     """
     from nsplan.grammars.problem import domain_signature
@@ -183,18 +185,27 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
         sub = sig.subtypes(typ)
         return [o for o, t in objects + consts if t in sub or not sig.typed]
 
+    empty = f"(define (problem empty) (:domain {sig.name}) (:init) (:goal (and)))"
+    static = parse_task(domain_text, empty).static_predicates
     init: list[str] = []
-    candidates: list[str] = []
+    others: list[str] = []
     for pred, params in sig.predicates:
         choices = [sorted({o for t in ts for o in fits(t)}) for ts in params]
         if any(not c for c in choices):
             continue
-        for _ in range(2):
-            args = [rng.choice(c) for c in choices]
-            fact = f"({pred}{''.join(' ' + a for a in args)})"
-            (init if not init or rng.random() < 0.5 else candidates).append(fact)
+        atoms = [
+            f"({pred}{''.join(' ' + a for a in args)})"
+            for args in itertools.islice(itertools.product(*choices), 64)
+        ]
+        pick = rng.choice(atoms)
+        init.append(pick)
+        if pred not in static:
+            others += [a for a in atoms if a != pick]
     init = sorted(set(init))
-    goal = sorted(set(candidates) - set(init))[:1] or init[:1]
+    fluent = sorted(set(others) - set(init))
+    if not fluent:
+        raise ConfigError(f"cannot build a formulation example for {sig.name}: no goal fact")
+    goal = [rng.choice(fluent)]
     name = "example"
     if sig.typed:
         decl = "\n".join(
@@ -209,7 +220,7 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
         f"  (:goal (and\n{''.join(f'    {f}{chr(10)}' for f in goal).rstrip()}))\n)"
     )
     try:
-        parse_task(domain_text, problem)
+        problem = parse_task(domain_text, problem).problem_pddl()  # the grammar's layout
     except NsplanError as exc:  # pragma: no cover - the construction is checked by tests
         raise ConfigError(f"cannot build a formulation example for {sig.name}: {exc}") from exc
     names = ", ".join(f"{o} ({t})" for o, t in objects)
