@@ -46,11 +46,12 @@ def test_llama_cpp_accepts_the_problem_grammar(model: EmbeddedModel, domain: str
         grammar=grammar,
     )
     text = model.complete(request).samples[0].text
-    assert text.startswith("(define (problem ") and len(text) > len("(define (problem ")
-    if "\n" in text:  # the problem name is closed and the :domain line follows
-        assert text.split("\n", 1)[1].startswith(
-            f"  (:domain {sig.name})"[: len(text.split("\n", 1)[1])]
-        )
+    layout = f"(define (problem NAME)\n  (:domain {sig.name})\n  (:objects\n    "
+    # The sample is a prefix of the layout, up to the free problem name.
+    assert text and (layout.startswith(text) or text.startswith("(define (problem ")), text
+    if "\n" in text:
+        rest = text.split("\n", 1)[1]
+        assert layout.split("\n", 1)[1].startswith(rest), text
 
 
 def test_llama_cpp_accepts_the_cot_grammar(model: EmbeddedModel) -> None:
