@@ -87,7 +87,9 @@ def test_unconstrained_sends_no_grammar() -> None:
     CoTPlanner(plain, constrain=False).solve(task, Budget(time_s=30))
     assert plain.requests[0].grammar is None
     grammar = cot_plan_grammar(task)
-    assert '"(unstack"' in grammar and "Plan:" in grammar
+    assert '"Plan:' in grammar and all(
+        f'"{a}' in grammar or f'"({a}' in grammar for a in task.schemas
+    )
 
 
 def test_parse_answer_reads_after_the_last_plan_mark() -> None:

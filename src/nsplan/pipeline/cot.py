@@ -25,6 +25,7 @@ over-budget answer is still validated and reported, with ``details["over_budget"
 
 from __future__ import annotations
 
+import importlib
 import json
 import re
 import time
@@ -152,9 +153,22 @@ def _q(text: str) -> str:
 def cot_plan_grammar(task: Task, *, think_lines: int = 4, max_lines: int = 40) -> str:
     """Return the GBNF of a CoT answer: free reasoning lines, ``Plan:``, typed action lines.
 
-    Private to the CoT baseline until ``nsplan.grammars.plan`` lands (the plan part is the
-    same idea: one action per line over the schemas, arguments of the parameter's types).
+    The plan part is ``nsplan.grammars.plan.plan_grammar(task, ground=False)`` (one action
+    per line over the schemas, arguments of the parameter's types) when that module is
+    present, its root renamed; otherwise the same idea written here.
     """
+    head = [
+        f'root ::= think{{0,{think_lines}}} "Plan:\\n" plan',
+        'think ::= [^\\n()] [^\\n()]{0,160} "\\n"',
+    ]
+    try:
+        shared = importlib.import_module("nsplan.grammars.plan")
+    except ImportError:
+        shared = None
+    if shared is not None:
+        plan = str(shared.plan_grammar(task, ground=False, max_lines=max_lines))
+        if plan.startswith("root ::= "):
+            return "\n".join(head) + "\nplan ::= " + plan.removeprefix("root ::= ")
     rules: dict[str, str] = {}
     actions: list[str] = []
     for name in sorted(task.schemas):
@@ -176,11 +190,7 @@ def cot_plan_grammar(task: Task, *, think_lines: int = 4, max_lines: int = 40) -
             actions.append(rname)
     if not actions:
         raise ConfigError(f"task {task.name} has no action that its objects can instantiate")
-    head = [
-        f'root ::= think{{0,{think_lines}}} "Plan:\\n" step{{1,{max_lines}}}',
-        'think ::= [^\\n()] [^\\n()]{0,160} "\\n"',
-        "step ::= " + " | ".join(actions),
-    ]
+    head += [f"plan ::= step{{1,{max_lines}}}", "step ::= " + " | ".join(actions)]
     return "\n".join(head + [f"{k} ::= {v}" for k, v in rules.items()]) + "\n"
 
 
