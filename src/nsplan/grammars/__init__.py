@@ -1,12 +1,28 @@
 """GBNF grammars that constrain what a model may write, built from the domain and the problem.
 
-``plan_grammar(task)`` admits one action per line over the task's actions (see
-``nsplan.grammars.plan``); ``literal_list_grammar(task)`` admits numbered lines of ground
-literals (the decomposer's answer). The grammars are for llama.cpp-style backends
-(``LLMRequest(grammar=...)``); backends that cannot apply them drop them and say so.
+Each stage builds its grammar from the domain and the problem at hand, so that a small model
+can only write what the stage's checker can parse: ``problem_grammar`` (formulation: problem
+PDDL over the domain's predicates and the scene's objects), ``literal_list_grammar`` (the
+decomposer's numbered lines of ground literals) and ``plan_grammar`` (one action per line over
+the task's actions). They are for llama.cpp-style backends (``LLMRequest(grammar=...)``);
+backends that cannot apply them drop them and say so.
 """
 
 from nsplan.grammars.literals import literal_list_grammar
 from nsplan.grammars.plan import gbnf_literal, plan_grammar
+from nsplan.grammars.problem import (
+    DomainSignature,
+    candidate_objects,
+    domain_signature,
+    problem_grammar,
+)
 
-__all__ = ["gbnf_literal", "literal_list_grammar", "plan_grammar"]
+__all__ = [
+    "DomainSignature",
+    "candidate_objects",
+    "domain_signature",
+    "gbnf_literal",
+    "literal_list_grammar",
+    "plan_grammar",
+    "problem_grammar",
+]
