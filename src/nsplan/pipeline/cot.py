@@ -320,7 +320,7 @@ class CoTPlanner:
             return self._result(Status.UNSOLVED_INCOMPLETE, None, start, stats, details, budget)
         plan = Plan(steps)
         report = validate(task, plan)
-        details["validation"] = report.to_json()
+        details["validation"] = report.to_record()
         if report.valid:
             return self._result(Status.SOLVED_SATISFICING, plan, start, stats, details, budget)
         details["first_invalid_step"] = report.failure.index if report.failure is not None else None
