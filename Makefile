@@ -41,9 +41,9 @@ demo: setup
 	  --method symbolic --decomposer agenda -o $(DEMO)/plan.txt --trace $(DEMO)/trace.json
 	$(VENV)/bin/nsplan validate $(DEMO)/domain.pddl $(DEMO)/blocksworld-new-n06-s0-i000.pddl $(DEMO)/plan.txt --val
 	$(VENV)/bin/nsplan robot-program $(DEMO)/domain.pddl $(DEMO)/blocksworld-new-n06-s0-i000.pddl $(DEMO)/plan.txt -o $(DEMO)/robot.py
-	$(VENV)/bin/nsplan bench --domains blocksworld-new,gripper-new --n 3..4 --problems 2 \
+	$(VENV)/bin/nsplan bench --domains blocksworld-new,gripper-new --n 3..4 --problems 1 \
 	  --methods fd:alias=lama-first,symbolic:decomposer=agenda,symbolic,cot \
-	  --time-limit 60 --cache $(DEMO)/llm.sqlite3 --out $(DEMO)/sweep --report
+	  --llm "embedded?threads=1" --time-limit 30 --cache $(DEMO)/llm.sqlite3 --out $(DEMO)/sweep --report
 	@echo "figure: $(DEMO)/sweep/report/figure.png, tables: $(DEMO)/sweep/report/table.md"
 
 bench: setup
