@@ -165,6 +165,7 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     plt.rcParams["svg.hashsalt"] = "nsplan"  # stable ids: the same records, the same SVG
     domains = sorted({c.domain for c in cells})
@@ -189,6 +190,7 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
         bottom.set_yscale("log")
         bottom.set_ylabel("planning time (s, median)")
         bottom.set_xlabel("n")
+        bottom.xaxis.set_major_locator(MaxNLocator(integer=True))
         top.grid(alpha=0.3)
         bottom.grid(alpha=0.3, which="both")
     handles, labels = axes[0][0].get_legend_handles_labels()
