@@ -12,11 +12,11 @@ import json
 from pathlib import Path
 from typing import Any, TextIO
 
+from nsplan.cli.exit_codes import ExitCode
 from nsplan.errors import ConfigError
-from nsplan.model import Task, format_plan, write_plan
+from nsplan.model import Plan, Task, format_plan, write_plan
 from nsplan.planners import Budget, PlanResult
 
-_EXIT_OK, _EXIT_NO_PLAN, _EXIT_BAD_INPUT = 0, 1, 2
 METHOD_NAMES = ("symbolic", "auto", "cot", "fd", "mcts", "mcts-nodecomp")
 
 
@@ -55,6 +55,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-depth", type=int, help="re-decomposition depth limit (default 2)")
     p.add_argument("--val", metavar="PATH", help="also require VAL's verdict (a Validate binary)")
+    p.add_argument(
+        "--code", metavar="ROBOT.py", help="write the validated plan's checked robot program here"
+    )
+    p.add_argument(
+        "--simulate", metavar="DIR", help="execute the validated plan in the simulator into DIR"
+    )
     g = p.add_argument_group("MCTS planner")
     g.add_argument("--ns", type=int)
     g.add_argument("--mcts-iterations", type=int)
@@ -145,7 +151,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 print(
                     "formulation failed: " + "; ".join(formulation.get("errors", [])[:3]), file=out
                 )
-                return _EXIT_NO_PLAN
+                return ExitCode.NEGATIVE
         else:
             from nsplan.pddl import load_task
 
@@ -166,8 +172,30 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             write_plan(args.output, result.plan)
         else:
             print(format_plan(result.plan), end="", file=out)
-        return _EXIT_OK
-    return _EXIT_NO_PLAN
+        return _robot_steps(args, task, result.plan, out)
+    return ExitCode.NEGATIVE
+
+
+def _robot_steps(args: argparse.Namespace, task: Task, plan: Plan, out: TextIO) -> int:
+    """Write the robot program and run the simulation of a validated plan, when asked."""
+    if args.code:
+        from nsplan.robot import translate
+
+        program = translate(task, plan)
+        Path(args.code).write_text(program.source, encoding="utf-8")
+        print(
+            f"robot program: {args.code} ({len(program.calls)} calls, {program.translator})",
+            file=out,
+        )
+    if args.simulate:
+        from nsplan.sim import simulate
+
+        outcome = simulate(task, plan, Path(args.simulate))
+        verdict = "goal holds" if outcome.goal_holds else "goal NOT reached"
+        print(f"simulation: {args.simulate}: {verdict}", file=out)
+        if not outcome.goal_holds:
+            return ExitCode.NEGATIVE
+    return ExitCode.OK
 
 
 def _formulate(
