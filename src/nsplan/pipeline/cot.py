@@ -25,7 +25,6 @@ over-budget answer is still validated and reported, with ``details["over_budget"
 
 from __future__ import annotations
 
-import importlib
 import json
 import re
 import time
@@ -35,6 +34,7 @@ from importlib import resources
 from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError
+from nsplan.grammars.plan import plan_grammar
 from nsplan.llm.accounting import UsageLedger
 from nsplan.llm.backend import LanguageModel
 from nsplan.llm.cache import request_key
@@ -146,52 +146,20 @@ def _examples_for(task: Task) -> tuple[CoTExample, ...]:
     return ()
 
 
-def _q(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 def cot_plan_grammar(task: Task, *, think_lines: int = 4, max_lines: int = 40) -> str:
     """Return the GBNF of a CoT answer: free reasoning lines, ``Plan:``, typed action lines.
 
-    The plan part is ``nsplan.grammars.plan.plan_grammar(task, ground=False)`` (one action
-    per line over the schemas, arguments of the parameter's types) when that module is
-    present, its root renamed; otherwise the same idea written here.
+    The plan part is ``nsplan.grammars.plan_grammar(task, ground=False)`` (one action per
+    line over the schemas, arguments of the parameter's types), its root renamed.
     """
     head = [
         f'root ::= think{{0,{think_lines}}} "Plan:\\n" plan',
         'think ::= [^\\n()] [^\\n()]{0,160} "\\n"',
     ]
-    try:
-        shared = importlib.import_module("nsplan.grammars.plan")
-    except ImportError:
-        shared = None
-    if shared is not None:
-        plan = str(shared.plan_grammar(task, ground=False, max_lines=max_lines))
-        if plan.startswith("root ::= "):
-            return "\n".join(head) + "\nplan ::= " + plan.removeprefix("root ::= ")
-    rules: dict[str, str] = {}
-    actions: list[str] = []
-    for name in sorted(task.schemas):
-        schema = task.schemas[name]
-        parts = [_q(f"({name}")]
-        ok = True
-        for param in schema.params:
-            key = "obj-" + "-or-".join(re.sub(r"[^a-z0-9-]", "-", t) for t in param.types)
-            if key not in rules:
-                objs = sorted({o for t in param.types for o in task.objects_of_type.get(t, ())})
-                if not objs:
-                    ok = False
-                    break
-                rules[key] = " | ".join(_q(o) for o in objs)
-            parts += ['" "', key]
-        if ok:
-            rname = "act-" + re.sub(r"[^a-z0-9-]", "-", name)
-            rules[rname] = " ".join(parts + ['")\\n"'])
-            actions.append(rname)
-    if not actions:
-        raise ConfigError(f"task {task.name} has no action that its objects can instantiate")
-    head += [f"plan ::= step{{1,{max_lines}}}", "step ::= " + " | ".join(actions)]
-    return "\n".join(head + [f"{k} ::= {v}" for k, v in rules.items()]) + "\n"
+    plan = plan_grammar(task, ground=False, max_lines=max_lines)
+    if not plan.startswith("root ::= "):
+        raise ConfigError("the plan grammar has no root rule to embed")  # a bug, said plainly
+    return "\n".join(head) + "\nplan ::= " + plan.removeprefix("root ::= ")
 
 
 def parse_answer(answer: str) -> tuple[PlanStep, ...]:
