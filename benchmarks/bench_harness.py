@@ -41,9 +41,8 @@ def main() -> None:
         time_limit_s=60.0,
     )
     root = args.out or Path(tempfile.mkdtemp(prefix="nsplan-bench-harness-"))
-    print(
-        f"{len(config.items())} runs per sweep; {os.cpu_count()} cores; load {os.getloadavg()[0]:.1f}"
-    )
+    load = os.getloadavg()[0]
+    print(f"{len(config.items())} runs per sweep; {os.cpu_count()} cores; load {load:.1f}")
     rows = []
     for label, make in (
         ("local, 1 worker", lambda: LocalExecutor(jobs=1)),
@@ -62,7 +61,8 @@ def main() -> None:
     except ImportError:
         print("dask not installed: skipping the LocalCluster run")
     print(
-        "| executor | wall time | runs | succeeded | planner time (sum) | overhead per run, median (first runs left out) |"
+        "| executor | wall time | runs | succeeded | planner time (sum) "
+        "| overhead per run, median (first runs left out) |"
     )
     print("| --- | --- | --- | --- | --- | --- |")
     for label, wall, records in rows:

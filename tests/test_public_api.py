@@ -57,8 +57,6 @@ def test_library_never_prints_or_exits() -> None:
     assert not offenders, offenders
 
 
-
-
 def test_one_serialiser_name() -> None:
     """A result type serialises with ``to_record()``; no new to_json/to_dict/as_dict appears."""
     import ast

@@ -19,7 +19,6 @@ SRC = Path(__file__).resolve().parents[2] / "src"
 D, P, PLAN = (str(x) for x in fixture_paths("blocksworld", "p01"))
 
 
-
 def _inputs(tmp: Path) -> dict[str, str]:
     """The bad inputs: a missing file, a folder, binary garbage and text that is not PDDL."""
     binary = tmp / "binary.pddl"

@@ -7,7 +7,6 @@ import random
 from pathlib import Path
 
 import pytest
-from pipeline_support import generated
 
 from nsplan.cli.main import main
 from nsplan.domains import get_domain
@@ -21,6 +20,7 @@ from nsplan.pipeline import (
     subgoals_from_plan,
 )
 from nsplan.pipeline.examples import load_example
+from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
 BW = IPC / "blocksworld"

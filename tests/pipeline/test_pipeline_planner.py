@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from pipeline_support import generated
 
 from nsplan.model import validate
 from nsplan.pddl import load_task
@@ -18,6 +17,7 @@ from nsplan.pipeline import (
     make_method,
 )
 from nsplan.planners import Budget, Status
+from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from pipeline_support import generated
 
 from nsplan.model import Literal, validate
 from nsplan.pddl import load_task
 from nsplan.pipeline import WeightedAStar
 from nsplan.planners import BreadthFirstSearch, Budget, Status
+from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
 

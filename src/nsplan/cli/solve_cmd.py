@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
-from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.cli.output import print_warnings
+from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task

@@ -35,9 +35,9 @@ from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError
 from nsplan.grammars.plan import plan_grammar
+from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
 from nsplan.llm.backend import LanguageModel
-from nsplan.llm.cache import request_key
 from nsplan.llm.types import ChatMessage, Fallback, LLMRequest
 from nsplan.model.atoms import atom_str
 from nsplan.model.plan import Plan, PlanStep

@@ -29,9 +29,9 @@ from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError, NsplanError, PDDLError
 from nsplan.grammars.problem import candidate_objects, domain_signature, problem_grammar
+from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
 from nsplan.llm.backend import LanguageModel
-from nsplan.llm.cache import request_key
 from nsplan.llm.types import ChatMessage, Fallback, Image, LLMRequest
 from nsplan.model.task import Task
 from nsplan.pipeline.formulation_examples import (
