@@ -2,7 +2,7 @@
 
 Every line starting with ``$ nsplan`` inside a ```console block of README.md is run through
 ``nsplan.cli.main`` from the repository root, in README order, with ``/tmp/nsplan-demo``
-replaced by a fresh folder shared by all examples. A trailing ``# exit N`` says which exit code
+replaced (in the commands and in their shown output) by a fresh folder shared by all examples. A trailing ``# exit N`` says which exit code
 the example is meant to have (default 0). Lines that follow the command, up to the next
 command, are its shown output: each non-empty shown line that does not end with ``...``
 must appear in the real output (timings and other variable figures are elided with ``...``).
@@ -75,4 +75,5 @@ def test_readme_example_runs(
     assert got == code, f"{command!r} exited {got}:\n{text}"
     for line in shown:
         if line.strip() and not line.rstrip().endswith("..."):
-            assert line.strip() in text, f"README shows {line!r}; got:\n{text}"
+            shown_line = line.strip().replace("/tmp/nsplan-demo", str(demo_dir))
+            assert shown_line in text, f"README shows {line!r}; got:\n{text}"

@@ -147,6 +147,11 @@ def parse_sexpr(
             raise src.syntax_error(f"unexpected {tokens[0]!r}", 0, ("'('",))
         end = _matching(tokens)
         if end is None:
+            # A ')' is missing somewhere. Where a section keyword opens inside another
+            # section, that is where the ')' was missing: say so there, not at the end.
+            misplaced = _misplaced_section(tokens)
+            if misplaced is not None:
+                raise src.syntax_error("unexpected '('", misplaced, ("')'",))
             raise src.syntax_error("unexpected end of text", len(tokens), ("')'",))
         if end + 1 < len(tokens):
             raise src.syntax_error(f"unexpected {tokens[end + 1]!r}", end + 1, ("end of text",))
@@ -195,6 +200,29 @@ def _matching(tokens: list[str]) -> int | None:
             depth -= 1
             if depth == 0:
                 return i
+    return None
+
+
+#: Keywords that open a section of ``(define ...)``: they belong at depth 1 only.
+_SECTIONS = frozenset(
+    ":" + k
+    for k in (
+        "domain requirements types constants predicates functions action durative-action "
+        "derived objects init goal metric constraints"
+    ).split()
+)
+
+
+def _misplaced_section(tokens: list[str]) -> int | None:
+    """Return the index of the first ``(`` opening a section keyword below depth 1."""
+    depth = 0
+    for i, t in enumerate(tokens):
+        if t == "(":
+            if depth > 1 and i + 1 < len(tokens) and tokens[i + 1] in _SECTIONS:
+                return i
+            depth += 1
+        elif t == ")":
+            depth -= 1
     return None
 
 
