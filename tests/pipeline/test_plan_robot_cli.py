@@ -53,3 +53,17 @@ def test_simulate_runs_the_plan_and_checks_the_goal(tmp_path: Path) -> None:
     outcome = json.loads((tmp_path / "sim" / "outcome.json").read_text())
     assert outcome["goal_holds"] is True
     assert "goal holds" in out.getvalue()
+
+
+def test_fd_alone_with_an_optimal_alias_reports_an_optimal_plan(tmp_path: Path) -> None:
+    """`fd` (seq-opt) through the pipeline keeps Fast Downward's proof of optimality."""
+    from nsplan.pddl import parse_task
+    from nsplan.pipeline import make_method
+    from nsplan.planners import Budget, Status
+
+    d = get_domain("gripper-new")
+    task = parse_task(d.domain_pddl, d.generate(2, 0, 0).problem_pddl)
+    optimal = make_method("fd:alias=seq-opt-lmcut").solve(task, Budget(time_s=60))
+    assert optimal.status is Status.SOLVED_OPTIMAL
+    greedy = make_method("fd:alias=lama-first").solve(task, Budget(time_s=60))
+    assert greedy.status is Status.SOLVED_SATISFICING

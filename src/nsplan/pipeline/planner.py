@@ -64,6 +64,7 @@ class _Run:
     clock: Callable[[], float]
     subgoals: list[dict[str, Any]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)
+    statuses: list[Status] = field(default_factory=list)
     decompositions: list[dict[str, Any]] = field(default_factory=list)
     time_decomposition: float = 0.0
     time_planning: float = 0.0
@@ -173,8 +174,17 @@ class NeuroSymbolicPlanner:
         }
         wall = self._clock() - start
         if valid:
+            # One sub-problem that is the whole task, solved optimally and kept as it was
+            # (Fast Downward alone with an optimal alias): the plan is optimal, say so.
+            optimal = (
+                run.statuses == [Status.SOLVED_OPTIMAL]
+                and decomposition is not None
+                and tuple(decomposition.subgoals[-1]) == tuple(task.goal)
+                and len(decomposition.subgoals) == 1
+                and plan == run.plans[0]
+            )
             return PlanResult(
-                Status.SOLVED_SATISFICING,
+                Status.SOLVED_OPTIMAL if optimal else Status.SOLVED_SATISFICING,
                 plan=plan,
                 cost=float(verdict["nsplan"]["cost"]) if verdict else None,
                 wall_time_s=wall,
@@ -376,6 +386,7 @@ class NeuroSymbolicPlanner:
             return None
         rec["action"] = "planned"
         run.plans.append(result.plan)
+        run.statuses.append(result.status)
         return report.final_state
 
     # -- records ------------------------------------------------------------------------
