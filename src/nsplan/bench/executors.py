@@ -18,7 +18,6 @@ recorded as a timeout.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import json
 import os
 import selectors
@@ -35,6 +34,7 @@ from typing import IO, Any, Protocol
 from nsplan.bench.config import WorkItem
 from nsplan.bench.work import failure_record
 from nsplan.errors import ConfigError
+from nsplan.external.process import child_setup
 
 __all__ = ["DaskExecutor", "Executor", "LocalExecutor", "hard_limit_s"]
 
@@ -44,7 +44,6 @@ OnRecord = Callable[[dict[str, Any]], None]
 GRACE_S = 10.0
 #: Wall time of an item with no time limit before its worker is killed anyway (a day).
 NO_LIMIT_S = 86_400.0
-_PR_SET_PDEATHSIG = 1
 
 
 def hard_limit_s(item: WorkItem) -> float:
@@ -62,13 +61,6 @@ class Executor(Protocol):
         ...
 
 
-def _child_setup() -> None:
-    # Die with the parent (Linux), even when it is SIGKILLed: no orphaned searches.
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
 class _Worker:
     """One worker process in its own process group, fed one item at a time."""
 
@@ -83,7 +75,8 @@ class _Worker:
             stderr=self.log,
             pass_fds=(write_fd,),
             start_new_session=True,
-            preexec_fn=_child_setup,
+            # Die with the parent (Linux), even when it is SIGKILLed: no orphaned searches.
+            preexec_fn=child_setup(parent_death_signal=True, memory_mb=None),
             text=True,
         )
         os.close(write_fd)

@@ -180,7 +180,7 @@ class ManagedProcess:
                 stdout=self._out,
                 stderr=self._err,
                 start_new_session=True,
-                preexec_fn=_child_setup(self._parent_death_signal, self._memory_mb),
+                preexec_fn=child_setup(self._parent_death_signal, self._memory_mb),
             )
             if self._guard_fd is not None:
                 os.write(self._guard_fd, f"{self._proc.pid}\n".encode())
@@ -396,7 +396,7 @@ class Workspace:
 # -- helpers -------------------------------------------------------------------------------
 
 
-def _child_setup(parent_death_signal: bool, memory_mb: int | None) -> Callable[[], None] | None:
+def child_setup(parent_death_signal: bool, memory_mb: int | None) -> Callable[[], None] | None:
     """Return the function the child runs between fork and exec, or None if none is needed.
 
     Everything it uses is prepared here, in the parent: the child of a threaded process
