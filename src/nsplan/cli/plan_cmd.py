@@ -17,11 +17,11 @@ from nsplan.errors import ConfigError
 from nsplan.model import Plan, Task, format_plan, write_plan
 from nsplan.planners import Budget, PlanResult
 
-METHOD_NAMES = ("symbolic", "auto", "cot", "fd", "mcts", "mcts-nodecomp")
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``plan`` command."""
+    from nsplan.pipeline.methods import METHODS  # the registry names the methods
+
     p = subparsers.add_parser(
         "plan",
         help="plan with a whole method: decomposition + subgoal planner, CoT, FD, MCTS",
@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--method",
         default="symbolic",
-        help=f"one of {', '.join(METHOD_NAMES)}, "
+        help=f"one of {', '.join(METHODS)}, "
         "optionally with :key=value parameters (default symbolic)",
     )
     p.add_argument("--decomposer", choices=("llm", "agenda", "none"))
