@@ -2,8 +2,9 @@
 
 Every line starting with ``$ nsplan`` inside a ```console block of README.md is run through
 ``nsplan.cli.main`` from the repository root, in README order, with ``/tmp/nsplan-demo``
-replaced (in the commands and in their shown output) by a fresh folder shared by all examples. A trailing ``# exit N`` says which exit code
-the example is meant to have (default 0). Lines that follow the command, up to the next
+replaced (in the commands and in their shown output) by a fresh folder shared by all
+examples. A trailing ``# exit N`` says which exit code the example is meant to have
+(default 0). Lines that follow the command, up to the next
 command, are its shown output: each non-empty shown line that does not end with ``...``
 must appear in the real output (timings and other variable figures are elided with ``...``).
 """
