@@ -254,11 +254,12 @@ def test_accuracy_matching_scales() -> None:
 def test_synthetic_examples_check(folder: str) -> None:
     """The synthetic example of any test domain is a problem that checks against it, with a
     goal that does not already hold, and it is the same for the same seed."""
+    from nsplan.pddl import parse_domain
     from nsplan.pipeline import synthetic_example
     from nsplan.pipeline.formulation import check_problem
 
     domain = (DATA / folder / "domain.pddl").read_text()
     ex = synthetic_example(domain, random.Random(1))
-    task, error = check_problem(domain, ex.problem_pddl)
+    task, error = check_problem(parse_domain(domain), ex.problem_pddl)
     assert error is None and task is not None
     assert synthetic_example(domain, random.Random(1)) == ex

@@ -22,12 +22,11 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from nsplan.errors import PDDLSemanticError
+from nsplan.model.domain import Domain
 from nsplan.model.task import type_ancestors
 
 __all__ = ["DomainSignature", "candidate_objects", "domain_signature", "problem_grammar"]
 
-_DOMAIN_NAME = re.compile(r"\(\s*domain\s+([^\s()]+)\s*\)", re.IGNORECASE)
 _NAME_WITH_DIGIT = re.compile(r"(?<![a-z0-9_-])([a-z][a-z0-9_-]*\d[a-z0-9_]*)(?![a-z0-9_])")
 _WORD = re.compile(r"[a-z][a-z0-9_-]*")
 _STEM = re.compile(r"^([a-z_-]*[a-z])\d+$")
@@ -58,26 +57,20 @@ class DomainSignature:
         return frozenset(t for t in set(parents) | {"object"} if typ in type_ancestors(parents, t))
 
 
-def domain_signature(domain_text: str) -> DomainSignature:
-    """Parse and check ``domain_text`` and read off what a problem of it may name.
+def domain_signature(domain: Domain | str) -> DomainSignature:
+    """Read off what a problem of ``domain`` may name (domain text is parsed and checked first).
 
-    Reads the domain through ``nsplan.pddl.parse_task`` with an empty problem, so the domain
-    is checked exactly as the problem will be; raises PDDLSyntaxError/PDDLSemanticError.
+    Raises PDDLSyntaxError/PDDLSemanticError for domain text that does not parse or check.
     """
-    from nsplan.pddl import parse_task
+    if isinstance(domain, str):
+        from nsplan.pddl import parse_domain
 
-    match = _DOMAIN_NAME.search(domain_text)
-    if match is None:
-        raise PDDLSemanticError("the domain text has no (domain NAME) header")
-    name = match.group(1).lower()
-    task = parse_task(
-        domain_text, f"(define (problem empty) (:domain {name}) (:init) (:goal (and)))"
-    )
+        domain = parse_domain(domain)
     return DomainSignature(
-        name=task.domain_name,
-        types=tuple(sorted(task.types.items())),
-        predicates=tuple(sorted(task.predicates.items())),
-        constants=tuple(sorted((c, task.objects[c]) for c in task.constants)),
+        name=domain.name,
+        types=tuple(sorted(domain.types.items())),
+        predicates=tuple(sorted(domain.predicates.items())),
+        constants=tuple(sorted(domain.constants.items())),
     )
 
 

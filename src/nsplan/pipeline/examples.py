@@ -207,10 +207,10 @@ def planning_examples(task: Task, k: int = 3, seed: int = 0) -> tuple[PlanExampl
     Cut from the decomposition example's plan at its subgoals, so each is a sub-problem
     like the ones the MCTS planner is asked to solve.
     """
-    from nsplan.pddl import parse_task
+    from nsplan.pddl import parse_problem
 
     ex = decomposition_example(task, seed)
-    solved = parse_task(task.domain_pddl, ex.problem_pddl)
+    solved = parse_problem(task.domain, ex.problem_pddl)  # the task's domain, parsed once
     plan = Plan.of(ex.plan)
     subgoals = subgoals_from_plan(solved, plan)
     out: list[PlanExample] = []

@@ -33,6 +33,7 @@ from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
 from nsplan.llm.backend import LanguageModel
 from nsplan.llm.types import ChatMessage, Fallback, Image, LLMRequest
+from nsplan.model.domain import Domain
 from nsplan.model.task import Task
 from nsplan.pipeline.formulation_examples import (
     FormulationExample,
@@ -171,12 +172,12 @@ def extract_problem(answer: str) -> tuple[str | None, str | None]:
     )
 
 
-def check_problem(domain_text: str, problem_text: str) -> tuple[Task | None, str | None]:
+def check_problem(domain: Domain, problem_text: str) -> tuple[Task | None, str | None]:
     """Parse and check a problem against the domain: ``(task, None)`` or ``(None, error)``."""
-    from nsplan.pddl import parse_task
+    from nsplan.pddl import parse_problem
 
     try:
-        task = parse_task(domain_text, problem_text)
+        task = parse_problem(domain, problem_text)
     except PDDLError as exc:
         return None, exc.message if hasattr(exc, "message") else str(exc)
     if not task.goal:
@@ -224,7 +225,10 @@ def formulate(
     if repair_rounds < 0:
         raise ConfigError(f"repair_rounds must be >= 0, not {repair_rounds}")
     start = time.perf_counter()
-    signature = domain_signature(domain_text)
+    from nsplan.pddl import parse_domain
+
+    domain = parse_domain(domain_text)  # once: every candidate problem is checked against it
+    signature = domain_signature(domain)
     prompt = load_prompt("formulation")
     if example is None and use_example:
         example = formulation_example(domain_text)
@@ -308,7 +312,7 @@ def formulate(
         text, error = extract_problem(sample.text)
         if text is not None:
             last_problem = text
-            task, error = check_problem(domain_text, text)
+            task, error = check_problem(domain, text)
         attempts.append(
             FormulationAttempt(
                 round=rnd + 1,

@@ -170,9 +170,10 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
     facts in words-free form ("on block1 block2 holds"), so it cannot mislead about meaning.
     """
     from nsplan.grammars.problem import domain_signature
-    from nsplan.pddl import parse_task
+    from nsplan.pddl import parse_domain, parse_problem
 
-    sig = domain_signature(domain_text)
+    domain = parse_domain(domain_text)
+    sig = domain_signature(domain)
     parents = {p for _, p in sig.types if p is not None}
     leaves = [t for t, _ in sig.types if t not in parents] or ["object"]
     objects: list[tuple[str, str]] = []
@@ -185,8 +186,7 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
         sub = sig.subtypes(typ)
         return [o for o, t in objects + consts if t in sub or not sig.typed]
 
-    empty = f"(define (problem empty) (:domain {sig.name}) (:init) (:goal (and)))"
-    static = parse_task(domain_text, empty).static_predicates
+    static = domain.static_predicates
     init: list[str] = []
     others: list[str] = []
     for pred, params in sig.predicates:
@@ -220,7 +220,7 @@ def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExampl
         f"  (:goal (and\n{''.join(f'    {f}{chr(10)}' for f in goal).rstrip()}))\n)"
     )
     try:
-        problem = parse_task(domain_text, problem).problem_pddl()  # the grammar's layout
+        problem = parse_problem(domain, problem).problem_pddl()  # the grammar's layout
     except NsplanError as exc:  # pragma: no cover - the construction is checked by tests
         raise ConfigError(f"cannot build a formulation example for {sig.name}: {exc}") from exc
     names = ", ".join(f"{o} ({t})" for o, t in objects)
