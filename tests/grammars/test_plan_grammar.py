@@ -28,13 +28,13 @@ def test_ground_grammar_lists_every_ground_action_once_sorted(task: Task) -> Non
     offered = sorted(q for q in quoted if " " in q)
     assert offered == sorted(" ".join((a.name, *a.args)) for a in task.ground_all())
     assert text == plan_grammar(task)  # deterministic
-    assert text.startswith("root ::= step{1,40}\n")
+    assert text.startswith('root ::= step ("\\n" step){0,39} "\\n"?\nstep ::= "(" action ")"\n')
 
 
 def test_lifted_grammar_uses_typed_objects(task: Task) -> None:
     """ground=False writes schema names followed by objects of the parameter types."""
     text = plan_grammar(task, ground=False, max_lines=5)
-    assert "root ::= step{1,5}" in text
+    assert 'root ::= step ("\\n" step){0,4} "\\n"?' in text
     assert '"stack" " " obj0 " " obj0' in text.replace("\n", " ")
     assert 'obj0 ::= "b1" | "b2"' in text
 
@@ -48,9 +48,20 @@ def test_bad_max_lines_is_a_config_error(task: Task) -> None:
 def test_first_applicable_restricts_the_first_line_to_applicable_actions(task: Task) -> None:
     """With first_applicable the first line offers exactly the actions applicable in init."""
     text = plan_grammar(task, first_applicable=True, max_lines=4)
-    assert text.startswith('root ::= first step{0,3}\nfirst ::= "(" ("unstack b2 b1") ")\\n"')
+    assert text.startswith(
+        'root ::= first ("\\n" step){0,3} "\\n"?\nfirst ::= "(" ("unstack b2 b1") ")"'
+    )
     with pytest.raises(ConfigError):
         plan_grammar(task, ground=False, first_applicable=True)
+
+
+def test_a_plan_may_end_right_after_its_last_action(task: Task) -> None:
+    """The end of turn is allowed after ``)`` without a newline (a bug fixed: the tuned policy,
+    trained on plans that end with ``)<|im_end|>``, was forced to write a newline and then
+    ran on to max_lines in every sample)."""
+    text = plan_grammar(task, max_lines=3)
+    assert 'step ::= "(" action ")"\n' in text and '"\\n"?' in text.splitlines()[0]
+    assert plan_grammar(task, max_lines=1).splitlines()[0] == 'root ::= step "\\n"?'
 
 
 def test_gbnf_literal_escapes() -> None:

@@ -76,6 +76,7 @@ class WorkItem:
     cache: str | None
     cache_mode: str
     config_hash: str
+    llm_adapter: str | None = None
 
     @property
     def key(self) -> str:
@@ -96,6 +97,7 @@ class WorkItem:
             "cache": self.cache,
             "cache_mode": self.cache_mode,
             "config_hash": self.config_hash,
+            "llm_adapter": self.llm_adapter,
         }
 
     @classmethod
@@ -113,6 +115,7 @@ class WorkItem:
             cache=data["cache"],
             cache_mode=str(data["cache_mode"]),
             config_hash=str(data["config_hash"]),
+            llm_adapter=data.get("llm_adapter"),
         )
 
 
@@ -186,8 +189,13 @@ class BenchConfig:
 
     def item_config(self) -> dict[str, Any]:
         """Return what shapes every record (not which items exist)."""
+        from nsplan.llm.spec import adapter_identity
+
         return {
             "llm": self.llm,
+            # The LoRA adapter the model spec loads (its hash): a retrained policy is
+            # another model, so its records are not mixed with the old one's.
+            "llm_adapter": adapter_identity(self.llm),
             "seed": self.seed,
             "time_limit_s": self.time_limit_s,
             "memory_mb": self.memory_mb,
@@ -208,6 +216,7 @@ class BenchConfig:
     def items(self) -> tuple[WorkItem, ...]:
         """Return every work item, in a fixed order: domain, n, problem, method."""
         h = self.config_hash
+        adapter = self.item_config()["llm_adapter"]
         return tuple(
             WorkItem(
                 domain=dom,
@@ -221,6 +230,7 @@ class BenchConfig:
                 cache=self.cache,
                 cache_mode=self.cache_mode,
                 config_hash=h,
+                llm_adapter=adapter,
             )
             for dom in self.domains
             for n in self.sizes(dom)

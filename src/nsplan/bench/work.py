@@ -88,6 +88,7 @@ def _base(item: WorkItem) -> dict[str, Any]:
         "method_name": item.method.name,
         "params": dict(item.method.params),
         "llm": item.llm,
+        "llm_adapter": item.llm_adapter,
         "time_limit_s": item.time_limit_s,
         "memory_mb": item.memory_mb,
         "nsplan_version": __version__,

@@ -36,6 +36,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("nsplan.cli.bench_cmd", "register"),
     "report": ("nsplan.cli.bench_cmd", "register_report"),
     "plan": ("nsplan.cli.plan_cmd", "register"),
+    "policy": ("nsplan.cli.policy_cmd", "register"),
 }
 
 EPILOG = (

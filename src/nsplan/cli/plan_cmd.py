@@ -163,6 +163,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         if model is not None:
             model.close()
     trace = dict(result.details.get("trace") or {"result": result.to_record()})
+    if model is not None:  # which weights (and LoRA adapter, by hash) made this plan
+        trace["model"] = model.identity.to_record()
     if formulation is not None:
         trace["formulation"] = formulation
     _write_trace(args.trace, trace)

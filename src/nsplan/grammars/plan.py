@@ -22,7 +22,11 @@ inapplicable first action drops its whole sample. This goes beyond the paper (wh
 preconditions only after sampling); the planner offers it as ``constrain="grammar-first"``.
 
 The model stops by ending its turn (llama.cpp allows end-of-generation once the grammar is
-in an accepting state, i.e. after any complete line) or by reaching ``max_lines`` lines.
+in an accepting state, i.e. right after any complete action, with or without its line's
+newline) or by reaching ``max_lines`` lines. The newline is optional at the end because a
+model that ends its plan with ``...)<|im_end|>``, as the tuned policy learned to, would
+otherwise be forced to write a newline it never saw before its end of turn, and then keeps
+writing actions (measured: every sample of the policy ran to ``max_lines``).
 At least one line is required: an empty plan is never a useful sample.
 """
 
@@ -90,9 +94,10 @@ def plan_grammar(
                 rules.append(f"act{i} ::= {' '.join(parts)}")
     if not heads:
         raise ConfigError(f"task {task.name!r} has no action a plan grammar could offer")
+    more = f' ("\\n" step){{0,{max_lines - 1}}}' if max_lines > 1 else ""
     top = [
-        f"root ::= step{{1,{max_lines}}}",
-        'step ::= "(" action ")\\n"',
+        f'root ::= step{more} "\\n"?',
+        'step ::= "(" action ")"',
         f"action ::= {' | '.join(heads)}",
     ]
     if first_applicable:
@@ -101,10 +106,9 @@ def plan_grammar(
         )
         if not firsts:
             raise ConfigError(f"no action applies in the initial state of {task.name!r}")
-        rest = f" step{{0,{max_lines - 1}}}" if max_lines > 1 else ""
         top = [
-            f"root ::= first{rest}",
-            f'first ::= "(" ({_alternatives(firsts)}) ")\\n"',
+            f'root ::= first{more} "\\n"?',
+            f'first ::= "(" ({_alternatives(firsts)}) ")"',
             *top[1:],
         ]
     return "\n".join(top + rules) + "\n"

@@ -81,6 +81,12 @@ class EmbeddedConfig:
     n_gpu_layers: int = 0
     mmproj: Path | None = None
     backend: str = "gguf"
+    #: A GGUF LoRA adapter applied to every request, e.g. the shipped planning policy.
+    lora: Path | None = None
+    lora_scale: float = 1.0
+    #: What identifies the adapter (``name@sha256``) and the plan prompt it was trained on.
+    lora_identity: str = ""
+    lora_prompt: str = ""
 
     def __post_init__(self) -> None:
         if self.n_ctx < 256:  # llama.cpp rounds smaller contexts up to 256 anyway
@@ -128,10 +134,17 @@ class EmbeddedModel:
         _check_gguf(config.path, "model file")
         if config.mmproj is not None:
             _check_gguf(config.mmproj, "multimodal projector (mmproj) file")
+        fingerprint = _fingerprint(config.path)
+        if config.lora is not None:
+            _check_gguf(config.lora, "LoRA adapter file")
+            lora_id = config.lora_identity or f"{config.lora.name}:{_fingerprint(config.lora)}"
+            fingerprint += (("adapter", lora_id), ("adapter_scale", f"{config.lora_scale:g}"))
+            if config.lora_prompt:
+                fingerprint += (("adapter_prompt", config.lora_prompt),)
         self._config = config
         self._clock = clock
         self._identity = ModelIdentity(
-            backend="llama.cpp", model=config.path.name, fingerprint=_fingerprint(config.path)
+            backend="llama.cpp", model=config.path.name, fingerprint=fingerprint
         )
         self._server: Any = None
         # llama.cpp's HTTP server always listens; a per-process key keeps other local
@@ -180,6 +193,8 @@ class EmbeddedModel:
         params.model.path = str(cfg.path)
         if cfg.mmproj is not None:
             params.mmproj.path = str(cfg.mmproj)
+        if cfg.lora is not None:
+            params.lora_adapters = [xllamacpp.CommonAdapterLoraInfo(str(cfg.lora), cfg.lora_scale)]
         # llama.cpp splits n_ctx between its slots: give each slot the whole n_ctx.
         params.n_ctx = cfg.n_ctx * cfg.parallel
         params.n_parallel = cfg.parallel
@@ -220,6 +235,7 @@ class EmbeddedModel:
             ("threads", str(self._config.n_threads)),
             ("parallel_slots", str(self._config.parallel)),
             ("n_samples", "one request per sample, seeded per sample index"),
+            ("adapter", self._config.lora_identity or str(self._config.lora or "none")),
         ]
         for key in ("n_ctx_train", "n_params", "n_vocab"):
             if key in meta:

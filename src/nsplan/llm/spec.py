@@ -18,6 +18,11 @@ request to test n and log-probabilities; off because it is billed); ``grammar=ll
 ``guided_grammar`` field; by default it is dropped and samples say ``no_grammar``).
     hf:/models/SmolLM2-360M-Instruct?device=cuda&dtype=bfloat16
 
+``embedded`` loads the shipped planning policy, a LoRA adapter trained by ``nsplan policy
+train`` (``nsplan.policy``); ``adapter=none`` runs the base model, ``adapter=DIR`` another
+adapter folder, ``adapter=FILE.gguf`` any GGUF LoRA file (``gguf:`` takes ``adapter`` too, off
+by default), ``adapter_scale`` scales it (default 1).
+
 The default spec comes from the environment variable ``NSPLAN_LLM``, else ``embedded``.
 """
 
@@ -27,7 +32,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from nsplan.errors import LLMConfigError
 from nsplan.llm.backend import LanguageModel
@@ -174,15 +179,49 @@ def _embedded_config(spec: LLMSpec, path: Path, backend: str) -> EmbeddedConfig:
     from nsplan.llm.embedded import EmbeddedConfig
 
     mmproj = spec.get("mmproj")
-    return EmbeddedConfig(
-        path=path,
-        n_ctx=spec.get_int("n_ctx", 4096),
-        n_threads=spec.get_int("threads", 2),
-        parallel=spec.get_int("parallel", 1),
-        n_gpu_layers=spec.get_int("gpu_layers", 0),
-        mmproj=Path(mmproj).expanduser() if mmproj else None,
-        backend=backend,
-    )
+    options: dict[str, Any] = {  # read (and checked) before the adapter is looked for
+        "n_ctx": spec.get_int("n_ctx", 4096),
+        "n_threads": spec.get_int("threads", 2),
+        "parallel": spec.get_int("parallel", 1),
+        "n_gpu_layers": spec.get_int("gpu_layers", 0),
+        "mmproj": Path(mmproj).expanduser() if mmproj else None,
+    }
+    return EmbeddedConfig(path=path, backend=backend, **options, **_adapter(spec, backend))
+
+
+def _adapter(spec: LLMSpec, backend: str) -> dict[str, Any]:
+    """Resolve the spec's ``adapter`` option into EmbeddedConfig's LoRA fields."""
+    adapter = spec.get("adapter") or ("default" if backend == "embedded" else "none")
+    if adapter == "none":
+        return {}
+    from nsplan.policy.adapter import load_adapter, shipped_adapter_dir
+    from nsplan.policy.export import file_sha256
+
+    scale = spec.get_float("adapter_scale", 1.0)
+    folder = shipped_adapter_dir() if adapter == "default" else Path(adapter).expanduser()
+    if folder.suffix == ".gguf" and folder.is_file():  # a bare GGUF LoRA file, no manifest
+        identity = f"{folder.name}@{file_sha256(folder)[:16]}"
+        return {"lora": folder, "lora_scale": scale, "lora_identity": identity}
+    info = load_adapter(folder, scale)
+    return {
+        "lora": info.path,
+        "lora_scale": info.scale,
+        "lora_identity": info.identity,
+        "lora_prompt": info.prompt,
+    }
+
+
+def adapter_identity(text: str | None) -> str | None:
+    """Name the LoRA adapter a spec loads (``name@sha256``), or None; loads no model."""
+    if not text:
+        return None
+    spec = parse_spec(text)
+    if spec.backend not in ("embedded", "gguf"):
+        return None
+    lora = _adapter(spec, spec.backend)
+    if not lora:
+        return None
+    return str(lora["lora_identity"])
 
 
 def _make_embedded(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
@@ -249,8 +288,12 @@ BACKENDS: dict[str, BackendFactory] = {
 }
 
 _OPTIONS: dict[str, frozenset[str]] = {
-    "embedded": frozenset({"n_ctx", "threads", "parallel", "gpu_layers"}),
-    "gguf": frozenset({"n_ctx", "threads", "parallel", "gpu_layers", "mmproj"}),
+    "embedded": frozenset(
+        {"n_ctx", "threads", "parallel", "gpu_layers", "adapter", "adapter_scale"}
+    ),
+    "gguf": frozenset(
+        {"n_ctx", "threads", "parallel", "gpu_layers", "mmproj", "adapter", "adapter_scale"}
+    ),
     "openai": frozenset(
         {
             "base_url",

@@ -33,7 +33,14 @@ from nsplan.errors import ConfigError, LLMError
 from nsplan.grammars import plan_grammar
 from nsplan.llm import Fallback, LanguageModel, LLMRequest, UsageLedger
 from nsplan.mcts.render import write_tree
-from nsplan.mcts.sampling import PlanExample, SampledPlan, parse_samples, plan_prompt
+from nsplan.mcts.sampling import (
+    PROMPT_VERSION,
+    PlanExample,
+    SampledPlan,
+    adapter_prompt,
+    parse_samples,
+    plan_prompt,
+)
 from nsplan.mcts.search import SearchOutcome, SearchResult, mcts_search
 from nsplan.mcts.tree import DropReason, StateTree, build_tree
 from nsplan.model import Plan, PlanStep, Task, atom_str, validate
@@ -110,8 +117,9 @@ class MCTSPlanner:
         seed: int = 0,
         tree_dir: Path | None = None,
         ledger: UsageLedger | None = None,
-        max_tokens: int = 256,
+        max_tokens: int | None = None,
         max_lines: int = 40,
+        prompt: str | None = None,
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if ns < 1:
@@ -124,6 +132,9 @@ class MCTSPlanner:
             raise ConfigError(f"constrain must be one of {', '.join(CONSTRAIN_MODES)}")
         if not (math.isfinite(temperature) and 0.0 <= temperature <= 10.0):
             raise ConfigError(f"temperature must be in [0, 10], not {temperature}")
+        self._prompt = prompt or adapter_prompt(model) or PROMPT_VERSION
+        if max_tokens is None:  # a tuned policy writes whole sub-plans and then stops
+            max_tokens = 256 if self._prompt == PROMPT_VERSION else 512
         if max_tokens < 1 or max_lines < 1:
             raise ConfigError("max_tokens and max_lines must be at least 1")
         self._model: LanguageModel = ledger.meter(model, SAMPLING_STAGE) if ledger else model
@@ -199,7 +210,12 @@ class MCTSPlanner:
             if deadline is not None and self._clock() >= deadline:
                 break
             request = LLMRequest(
-                messages=plan_prompt(task, self._examples, feedback=feedback if self._tell else ()),
+                messages=plan_prompt(
+                    task,
+                    self._examples,
+                    feedback=feedback if self._tell else (),
+                    version=self._prompt,
+                ),
                 n=self._ns,
                 temperature=self._temperature,
                 seed=self._seed + rnd,
@@ -258,6 +274,7 @@ class MCTSPlanner:
             "pure_success": False,
             "constrain": constrain_used,
             "weights": weights,
+            "prompt": self._prompt,
             "tree_dot": None,
         }
         if error:

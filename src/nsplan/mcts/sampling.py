@@ -39,6 +39,7 @@ from nsplan.llm import (
     Completion,
     Fallback,
     FinishReason,
+    LanguageModel,
     Sample,
     frequency_logweights,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "PlanExample",
     "SampledPlan",
     "SampledStep",
+    "adapter_prompt",
     "domain_summary",
     "parse_samples",
     "plan_prompt",
@@ -161,14 +163,26 @@ def plan_prompt(
     notes = ""
     if feedback:
         notes = "Earlier attempts failed here:\n" + "\n".join(feedback) + "\n"
+    # A compact prompt (a tuned policy's, e.g. plan_policy_v1) names the domain instead of
+    # describing it: the policy learned the domain's actions in training.
+    compact = "$examples" not in text
     body = Template(text).substitute(
-        domain=domain_summary(task),
+        domain=task.domain.name if compact else domain_summary(task),
         examples="\n".join(shots) if shots else "(none)\n",
         state=_facts(task.init),
         goal=_goal(task.goal),
         feedback=notes,
     )
     return (ChatMessage("user", body),)
+
+
+def adapter_prompt(model: LanguageModel) -> str | None:
+    """Return the plan prompt a model's adapter was trained on, if its identity names one.
+
+    A tuned policy (``nsplan.policy``) is sampled with the prompt it learned, and without the
+    in-context examples the base model needs.
+    """
+    return dict(model.identity.fingerprint).get("adapter_prompt")
 
 
 def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None] | None:

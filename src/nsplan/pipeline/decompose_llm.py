@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from nsplan.pipeline.examples import DecompositionExample
     from nsplan.planners import Budget
 
-__all__ = ["DECOMPOSITION_STAGE", "LLMDecomposer", "parse_subgoal_lines"]
+__all__ = ["DECOMPOSITION_STAGE", "LLMDecomposer", "decomposition_prompt", "parse_subgoal_lines"]
 
 DECOMPOSITION_STAGE = "decomposition"
 _LITERAL = re.compile(r"\(\s*not\s*\(\s*([^()\s]+)([^()]*)\)\s*\)|\(\s*([^()\s]+)([^()]*)\)")
@@ -115,7 +115,7 @@ class LLMDecomposer:
         goal = tuple(goal)
         example = self._example or decomposition_example(task)
         sub = task.with_problem(init=state, goal=goal)
-        messages = [ChatMessage("user", self._prompt(sub, example))]
+        messages = [ChatMessage("user", decomposition_prompt(sub, example))]
         grammar = (
             literal_list_grammar(task, max_subgoals=self._max_subgoals) if self._constrain else None
         )
@@ -195,17 +195,19 @@ class LLMDecomposer:
                 kept.append(lit)
         return tuple(kept)
 
-    def _prompt(self, sub: Task, example: DecompositionExample) -> str:
-        template = load_prompt("decompose")
-        return template.format(
-            domain=_strip_comments(sub.domain_pddl),
-            example_problem=example.problem_pddl.strip(),
-            example_explanation=example.explanation.strip(),
-            example_subgoals="\n".join(
-                f"{i}. {' '.join(sg)}" for i, sg in enumerate(example.subgoals, start=1)
-            ),
-            problem=sub.problem_pddl().strip(),
-        )
+
+def decomposition_prompt(sub: Task, example: DecompositionExample) -> str:
+    """Return the decomposition prompt for ``sub`` (also the policy's training prompt)."""
+    template = load_prompt("decompose")
+    return template.format(
+        domain=_strip_comments(sub.domain_pddl),
+        example_problem=example.problem_pddl.strip(),
+        example_explanation=example.explanation.strip(),
+        example_subgoals="\n".join(
+            f"{i}. {' '.join(sg)}" for i, sg in enumerate(example.subgoals, start=1)
+        ),
+        problem=sub.problem_pddl().strip(),
+    )
 
 
 def _carry_goal_literals(

@@ -52,6 +52,7 @@ __all__ = [
     "extract_problem",
     "formulate",
     "formulation_accuracy",
+    "formulation_messages",
     "formulation_example",
     "synthetic_example",
 ]
@@ -199,6 +200,31 @@ def _example_objects(example: FormulationExample | None) -> dict[str, str]:
     return dict(example.objects) if example is not None else {}
 
 
+def formulation_messages(
+    domain_text: str, scene: str, goal: str, example: FormulationExample | None
+) -> tuple[ChatMessage, ...]:
+    """Return the first formulation request's messages (also the policy's training prompt)."""
+    prompt = load_prompt("formulation")
+    example_text = ""
+    if example is not None:
+        example_text = prompt.fill(
+            "example", scene=example.scene, goal=example.goal, problem=example.problem_pddl.strip()
+        )
+    return (
+        ChatMessage("system", prompt.fill("system")),
+        ChatMessage(
+            "user",
+            prompt.fill(
+                "user",
+                domain=_strip_comments(domain_text),
+                example=example_text,
+                scene=scene.strip(),
+                goal=goal.strip(),
+            ),
+        ),
+    )
+
+
 def formulate(
     domain_text: str,
     scene: str,
@@ -248,24 +274,7 @@ def formulate(
     if not scene.strip():
         raise ConfigError("formulation needs a scene description (text or an image)")
 
-    example_text = ""
-    if example is not None:
-        example_text = prompt.fill(
-            "example", scene=example.scene, goal=example.goal, problem=example.problem_pddl.strip()
-        )
-    messages = (
-        ChatMessage("system", prompt.fill("system")),
-        ChatMessage(
-            "user",
-            prompt.fill(
-                "user",
-                domain=_strip_comments(domain_text),
-                example=example_text,
-                scene=scene.strip(),
-                goal=goal.strip(),
-            ),
-        ),
-    )
+    messages = formulation_messages(domain_text, scene, goal, example)
     grammar = None
     if constrain:
         objects = candidate_objects(scene, signature, _example_objects(example))

@@ -1,0 +1,256 @@
+"""The offline policy against the base model, on held-out problems (seed 0, the sweep's).
+
+Two levels, both with the embedded SmolLM2 and Fast Downward nowhere in the loop:
+
+- ``sub``: the sub-problems the pipeline hands its subgoal planner (goal agenda, states
+  reached along shortest sub-plans; ``nsplan.policy.data.subproblems``), each given once to
+  the MCTS planner with one round of ``ns`` samples and no fallback. Per sub-problem: the
+  share of sampled actions that were applicable (``applicable_share``: accepted / checked
+  by the state tree), whether the tree holds a goal node, and pure MCTS success.
+- ``problem``: whole problems through the methods, every fallback off, so success is pure:
+  ``mcts`` with the goal agenda (``agenda``), ``mcts`` with the paper's LLM decomposer
+  (``llm``), ``mcts-nodecomp`` (``nodecomp``) and the CoT planner (``cot``); plus the LLM
+  decomposer alone (``decompose``: its answer usable, with more than one subgoal).
+
+Configurations: ``base-none`` (adapter off, no grammar), ``base-grammar`` (adapter off, plan
+grammar), ``tuned`` (the shipped adapter, plan grammar), ``tuned-none`` (adapter, no grammar).
+Results are JSON lines appended to ``--out`` (a rerun skips what is there); ``--summary``
+prints the Markdown tables the README shows.
+
+    python benchmarks/bench_policy.py --level sub --configs base-grammar,tuned --sizes 2,4,6
+    python benchmarks/bench_policy.py --level problem --configs tuned --methods agenda \\
+        --sizes 2-6 --problems 3
+    python benchmarks/bench_policy.py --summary
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+CONFIGS = {
+    "base-none": ("embedded?adapter=none", "none"),
+    "base-grammar": ("embedded?adapter=none", "grammar"),
+    "tuned": ("embedded", "grammar"),
+    "tuned-none": ("embedded", "none"),
+}
+METHODS = {
+    "agenda": "mcts:decomposer=agenda,fallback=none",
+    "llm": "mcts:decomposer=llm,fallback=none",
+    "nodecomp": "mcts-nodecomp:fallback=none",
+    "cot": "cot",
+}
+DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
+
+
+def _sizes(text: str) -> list[int]:
+    if "-" in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def _done(path: Path) -> set[str]:
+    if not path.exists():
+        return set()
+    keys = set()
+    for line in path.read_text().splitlines():
+        try:
+            keys.add(json.loads(line)["key"])
+        except (ValueError, KeyError):
+            continue  # a torn last line is redone
+    return keys
+
+
+def _append(path: Path, record: dict[str, Any]) -> None:
+    with path.open("a") as fh:
+        fh.write(json.dumps(record, sort_keys=True) + "\n")
+        fh.flush()
+
+
+def _model(config: str, threads: int) -> Any:
+    from nsplan.llm import make_model
+
+    spec, _ = CONFIGS[config]
+    sep = "&" if "?" in spec else "?"
+    return make_model(f"{spec}{sep}threads={threads}")
+
+
+def run_sub(args: argparse.Namespace, config: str) -> None:
+    from nsplan.mcts import MCTSPlanner
+    from nsplan.pipeline.examples import planning_examples
+    from nsplan.planners import Budget
+    from nsplan.policy.data import load_generated, subproblems
+
+    model = _model(config, args.threads)
+    constrain = CONFIGS[config][1]
+    done = _done(args.out)
+    for domain in args.domains:
+        for n in args.sizes:
+            for index in range(args.problems):
+                task = load_generated(domain, n, 0, index)
+                subs = subproblems(task, Budget(time_s=60))[: args.max_subs]
+                for part, (sub, witness) in enumerate(subs):
+                    key = f"sub/{config}/{domain}/{n}/{index}/{part}"
+                    if key in done:
+                        continue
+                    planner = MCTSPlanner(
+                        model,
+                        examples=planning_examples(task, 3, 0),
+                        ns=args.ns,
+                        constrain=constrain,
+                        resample_rounds=0,
+                        fallback=None,
+                        seed=0,
+                    )
+                    start = time.perf_counter()
+                    result = planner.solve(sub, Budget(time_s=args.time_limit))
+                    tree = result.details.get("tree") or {}
+                    record = {
+                        "key": key,
+                        "level": "sub",
+                        "config": config,
+                        "domain": domain,
+                        "n": n,
+                        "index": index,
+                        "part": part,
+                        "witness_length": len(witness),
+                        "applicable_share": result.stats.get("applicable_share", 0.0),
+                        "checked": result.stats.get("checked_actions", 0),
+                        "tree_solution": bool(tree.get("goal_nodes")),
+                        "pure": bool(result.details.get("pure_success")) and result.status.solved,
+                        "plan_length": len(result.plan) if result.plan is not None else None,
+                        "completion_tokens": result.stats.get("completion_tokens", 0),
+                        "time_s": round(time.perf_counter() - start, 2),
+                    }
+                    _append(args.out, record)
+                    print(json.dumps(record), flush=True)
+
+
+def run_problem(args: argparse.Namespace, config: str) -> None:
+    from nsplan.pipeline.decompose_llm import LLMDecomposer
+    from nsplan.pipeline.methods import make_method
+    from nsplan.planners import Budget
+    from nsplan.policy.data import load_generated
+
+    model = _model(config, args.threads)
+    constrain = CONFIGS[config][1]
+    done = _done(args.out)
+    for method in args.methods:
+        for domain in args.domains:
+            for n in args.sizes:
+                for index in range(args.problems):
+                    key = f"problem/{config}/{method}/{domain}/{n}/{index}"
+                    if key in done:
+                        continue
+                    task = load_generated(domain, n, 0, index)
+                    start = time.perf_counter()
+                    budget = Budget(time_s=args.time_limit)
+                    record: dict[str, Any] = {
+                        "key": key,
+                        "level": "problem",
+                        "config": config,
+                        "method": method,
+                        "domain": domain,
+                        "n": n,
+                        "index": index,
+                    }
+                    if method == "decompose":
+                        dec = LLMDecomposer(model, constrain=constrain == "grammar").decompose(
+                            task, task.init, task.goal, budget
+                        )
+                        record["pure"] = bool(dec.ok and len(dec.subgoals) > 1)
+                        record["subgoals"] = len(dec.subgoals)
+                    else:
+                        spec = METHODS[method]
+                        if method == "cot":
+                            spec += f":grammar={'true' if constrain == 'grammar' else 'false'}"
+                        else:
+                            spec += f",constrain={constrain}"
+                        planner = make_method(spec, model=model, seed=0)
+                        result = planner.solve(task, budget)
+                        record["pure"] = result.status.solved
+                        record["status"] = result.status.value
+                        record["plan_length"] = len(result.plan) if result.plan else None
+                    record["time_s"] = round(time.perf_counter() - start, 2)
+                    _append(args.out, record)
+                    print(json.dumps(record), flush=True)
+
+
+def _share(values: list[float]) -> str:
+    return f"{sum(values) / len(values):.2f}" if values else "-"
+
+
+def summary(path: Path) -> str:
+    """Return the Markdown tables of a results file."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    out = []
+    sub: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["level"] == "sub":
+            sub[(r["config"], r["domain"], r["n"])].append(r)
+    if sub:
+        out.append("| config | domain | n | sub-problems | applicable share | tree holds a "
+                   "solution | pure MCTS success |")
+        out.append("|---|---|---|---|---|---|---|")
+        for (config, domain, n), rs in sorted(sub.items()):
+            checked = sum(r["checked"] for r in rs)
+            accepted = sum(r["applicable_share"] * r["checked"] for r in rs)
+            share = f"{accepted / checked:.2f} ({round(accepted)}/{checked})" if checked else "-"
+            trees = sum(r["tree_solution"] for r in rs)
+            pure = sum(r["pure"] for r in rs)
+            out.append(f"| {config} | {domain} | {n} | {len(rs)} | {share} | "
+                       f"{trees}/{len(rs)} | {pure}/{len(rs)} |")
+    prob: dict[tuple[str, str, str], dict[int, list[bool]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        if r["level"] == "problem":
+            prob[(r["config"], r["method"], r["domain"])][r["n"]].append(bool(r["pure"]))
+    if prob:
+        sizes = sorted({n for v in prob.values() for n in v})
+        out.append("")
+        out.append("| config | method | domain | " + " | ".join(f"n={n}" for n in sizes)
+                   + " | all |")
+        out.append("|---|---|---|" + "---|" * (len(sizes) + 1))
+        for (config, method, domain), by_n in sorted(prob.items()):
+            cells = [f"{sum(by_n[n])}/{len(by_n[n])}" if by_n.get(n) else "-" for n in sizes]
+            total = [x for v in by_n.values() for x in v]
+            out.append(f"| {config} | {method} | {domain} | " + " | ".join(cells)
+                       + f" | {sum(total)}/{len(total)} |")
+    return "\n".join(out)
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--level", choices=("sub", "problem"), default="sub")
+    p.add_argument("--configs", default="base-none,base-grammar,tuned")
+    p.add_argument("--methods", default="agenda,llm,nodecomp,cot,decompose")
+    p.add_argument("--domains", default=",".join(DOMAINS))
+    p.add_argument("--sizes", default="2-6")
+    p.add_argument("--problems", type=int, default=1, help="held-out problems per size")
+    p.add_argument("--max-subs", type=int, default=4, help="sub-problems per problem")
+    p.add_argument("--ns", type=int, default=5)
+    p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--out", type=Path, default=Path("benchmarks/results/policy.jsonl"))
+    p.add_argument("--summary", action="store_true", help="print the tables and stop")
+    args = p.parse_args(argv)
+    if args.summary:
+        print(summary(args.out))
+        return 0
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.domains = args.domains.split(",")
+    args.sizes = _sizes(args.sizes)
+    args.methods = args.methods.split(",")
+    for config in args.configs.split(","):
+        (run_sub if args.level == "sub" else run_problem)(args, config)
+    print(summary(args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,234 @@
+"""``nsplan policy``: make training data, train the LoRA policy, export it for llama.cpp."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from nsplan.cli.exit_codes import ExitCode
+from nsplan.errors import ConfigError
+
+#: Problems per size for the plan task, per domain, of the shipped adapter's training set.
+DEFAULT_PROBLEMS = {"blocksworld-new": 40, "gripper-new": 40, "barman-new": 25}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``policy`` command and its ``data``, ``train`` and ``export`` subcommands."""
+    p = subparsers.add_parser(
+        "policy",
+        help="train the embedded model's LoRA planning policy (data, train, export)",
+        description=(
+            "Make training examples from the generators, fine-tune the embedded SmolLM2 with "
+            "LoRA on the CPU, and write the adapter as a GGUF LoRA file for llama.cpp. "
+            "`train` makes the examples itself when --examples is not given."
+        ),
+        epilog=(
+            "examples:\n"
+            "  nsplan policy data --out examples.jsonl --jobs 2\n"
+            "  nsplan policy train --out runs/policy --hours 1 --threads 2\n"
+            "  nsplan policy export runs/policy"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = p.add_subparsers(dest="policy_command", required=True, metavar="COMMAND")
+    data = sub.add_parser("data", help="write training examples as JSON lines")
+    data.add_argument("--out", required=True, type=Path, metavar="FILE.jsonl")
+    _data_options(data)
+    data.set_defaults(run=run_data)
+    train = sub.add_parser("train", help="train (or resume) the adapter and export it")
+    train.add_argument("--out", required=True, type=Path, metavar="DIR", help="run folder")
+    train.add_argument("--examples", type=Path, metavar="FILE.jsonl", help="existing examples")
+    _data_options(train)
+    budget = train.add_mutually_exclusive_group()
+    budget.add_argument("--hours", type=float, help="budget in hours at the reference rate")
+    budget.add_argument("--tokens", type=int, help="budget in trained tokens")
+    train.add_argument("--rank", type=int, default=16)
+    train.add_argument("--alpha", type=int, default=32)
+    train.add_argument("--lr", type=float, default=3e-4)
+    train.add_argument("--train-seed", type=int, default=0, help="seed of order and init")
+    train.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
+    train.set_defaults(run=run_train)
+    export = sub.add_parser("export", help="write DIR/adapter.gguf from DIR's checkpoint")
+    export.add_argument("out", type=Path, metavar="DIR")
+    export.set_defaults(run=run_export)
+
+
+def _data_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--domains",
+        default=",".join(DEFAULT_PROBLEMS),
+        help="comma-separated benchmark domains (default: the three -new domains)",
+    )
+    p.add_argument(
+        "--problems",
+        help="problems per size: K for every domain, or DOMAIN=K,... (default: "
+        + ",".join(f"{d}={k}" for d, k in DEFAULT_PROBLEMS.items())
+        + ")",
+    )
+    p.add_argument("--sizes", default="2-7", help="sizes n, as LO-HI or a comma list")
+    p.add_argument(
+        "--secondary",
+        type=int,
+        default=8,
+        help="problems per size for subgoals and formulation examples",
+    )
+    p.add_argument("--seed", type=int, default=1000, help="first training seed (>= 1000)")
+    p.add_argument("--jobs", type=int, default=1, help="processes making examples")
+
+
+def _problems(args: argparse.Namespace) -> dict[str, int]:
+    domains = [d.strip() for d in args.domains.split(",") if d.strip()]
+    if not domains:
+        raise ConfigError("--domains names no domain")
+    spec = args.problems
+    if spec is None:
+        return {d: DEFAULT_PROBLEMS.get(d, 25) for d in domains}
+    if "=" not in spec:
+        return {d: _count(spec) for d in domains}
+    given = dict(part.split("=", 1) for part in spec.split(",") if part)
+    unknown = sorted(set(given) - set(domains))
+    if unknown:
+        raise ConfigError(f"--problems names domains not in --domains: {', '.join(unknown)}")
+    return {d: _count(given.get(d, "0")) for d in domains}
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise ConfigError(f"a problem count must be an integer, not {text!r}") from None
+    if not 0 <= value <= 10_000:
+        raise ConfigError(f"a problem count must be between 0 and 10000, not {value}")
+    return value
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        if "-" in text:
+            lo, hi = (int(x) for x in text.split("-", 1))
+            sizes = list(range(lo, hi + 1))
+        else:
+            sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError(f"--sizes must be LO-HI or a comma list, not {text!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise ConfigError(f"--sizes must name sizes >= 1, not {text!r}")
+    return sizes
+
+
+def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, Any]:
+    from nsplan.policy.data import generate_examples, training_items, write_examples
+
+    items = training_items(_problems(args), _sizes(args.sizes), args.secondary, seed=args.seed)
+    print(f"making examples of {len(items)} problems with {args.jobs} job(s) ...", file=err)
+    count, digest = write_examples(path, generate_examples(items, jobs=args.jobs))
+    print(f"{count} examples -> {path} (sha256 {digest[:12]})", file=err)
+    return {"examples": count, "sha256": digest, "problems": len(items)}
+
+
+def run_data(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Write the training examples."""
+    record = _write_data(args, args.out, err)
+    print(json.dumps(record, sort_keys=True), file=out)
+    return ExitCode.OK
+
+
+def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Make the examples if needed, train or resume, and export the adapter."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from nsplan.policy.train import TOKENS_PER_HOUR, TrainConfig, train
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    examples = args.examples
+    if examples is None:
+        examples = args.out / "examples.jsonl"
+        if not examples.exists():
+            _write_data(args, examples, err)
+    tokens = args.tokens if args.tokens is not None else int((args.hours or 1.0) * TOKENS_PER_HOUR)
+    cfg = TrainConfig(
+        examples=examples,
+        out=args.out,
+        tokens=tokens,
+        rank=args.rank,
+        alpha=args.alpha,
+        lr=args.lr,
+        seed=args.train_seed,
+        threads=args.threads,
+    )
+    with Progress(
+        TextColumn("training"),
+        BarColumn(),
+        TextColumn("{task.completed:,.0f}/{task.total:,.0f} tokens"),
+        TextColumn("loss {task.fields[loss]:.3f}  {task.fields[rate]:.0f} tok/s"),
+        TimeRemainingColumn(),
+        console=_console(err),
+    ) as bar:
+        job = bar.add_task("train", total=tokens, loss=float("nan"), rate=0.0)
+
+        plain = not getattr(err, "isatty", lambda: False)()
+        last = [0.0]
+
+        def progress(done: int, total: int, loss: float, rate: float) -> None:
+            bar.update(job, completed=done, loss=loss, rate=rate)
+            now = time.monotonic()
+            if plain and now - last[0] >= 60:  # a log file gets one line a minute
+                last[0] = now
+                print(f"{done}/{total} tokens, loss {loss:.3f}, {rate:.0f} tok/s", file=err)
+                err.flush()
+
+        result = train(cfg, progress=progress)
+    manifest = _export(
+        args.out,
+        cfg.to_record(),
+        examples,
+        result_record={
+            "tokens": result.tokens,
+            "steps": result.steps,
+            "loss": round(result.loss, 4),
+            "wall_time_s": round(result.wall_time_s, 1),
+            "resumed_from_step": result.resumed_from_step,
+            "command": "nsplan " + shlex.join(sys.argv[1:]) if sys.argv else "",
+        },
+    )
+    print(json.dumps(manifest, indent=1, sort_keys=True), file=out)
+    return ExitCode.OK
+
+
+def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Export DIR's checkpoint to DIR/adapter.gguf."""
+    state = args.out / "checkpoint" / "state.json"
+    if not state.exists():
+        raise ConfigError(f"{args.out} holds no checkpoint ({state} is missing)")
+    record = json.loads(state.read_text())
+    manifest = _export(
+        args.out,
+        record["config"],
+        None,
+        result_record={
+            "tokens": record["tokens"],
+            "steps": record["step"],
+            "loss": round(record["loss"], 4),
+        },
+    )
+    print(json.dumps(manifest, indent=1, sort_keys=True), file=out)
+    return ExitCode.OK
+
+
+def _export(
+    out: Path, config: dict[str, Any], examples: Path | None, result_record: dict[str, Any]
+) -> dict[str, Any]:
+    from nsplan.policy.adapter import write_adapter
+
+    return write_adapter(out, config, examples, result_record)
+
+
+def _console(err: TextIO) -> Any:
+    from rich.console import Console
+
+    return Console(file=err)

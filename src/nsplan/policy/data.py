@@ -1,0 +1,328 @@
+"""Training data for the offline policy, made by nsplan itself from the generators.
+
+Three tasks, each in exactly the prompt its stage sends at run time:
+
+- ``plan``: a sub-problem the MCTS planner is asked to solve (its init is the state reached,
+  its goal the subgoal), prompted with ``plan_prompt(task, (), version=POLICY_PROMPT)``; the
+  target is a shortest sub-plan, one action per line. Sub-problems are the ones the
+  pipeline hands its subgoal planner: the goal-agenda decomposer splits the goal, the
+  states are those reached along the joined plan (``NeuroSymbolicPlanner`` with a recording
+  subgoal planner). ``plan`` examples of the *whole* problem (what ``mcts-nodecomp`` asks)
+  are added for small sizes.
+- ``decompose``: the LLM decomposer's prompt for the whole problem; the target is the
+  agenda decomposer's cumulative subgoals, numbered as the one-shot example writes them.
+- ``formulate``: the formulation prompt (domain, one-shot example, the generator's scene
+  and goal texts); the target is the generator's own problem PDDL.
+
+Targets come from the breadth-first search (shortest plans, in-process, deterministic) and,
+when it exceeds its state cap, from Fast Downward (``seq-opt-lmcut``, then ``lama-first``).
+Reading chosen: the issue asks for Fast Downward sub-plans; a Fast Downward process costs
+0.2-0.5 s to start per sub-problem, while breadth-first search solves these sub-problems in
+milliseconds with plans as short as an optimal Fast Downward configuration's, and its tie
+breaking is deterministic, so the same seeds give the same bytes. Every target is
+validated against its task (``nsplan.model.validate``) before it is kept.
+
+Seeds: training problems use seeds from ``TRAIN_SEED_BASE`` up; the sweep and the
+evaluation use seed 0 (``nsplan bench``'s default), so the two never share a problem.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from nsplan.domains import get_domain
+from nsplan.errors import ConfigError
+from nsplan.llm import ChatMessage
+from nsplan.mcts.sampling import plan_prompt
+from nsplan.model import Plan, Task, validate
+from nsplan.planners import Budget, Planner, PlanResult, make_planner
+from nsplan.planners.search import BreadthFirstSearch
+
+__all__ = [
+    "POLICY_PROMPT",
+    "TASKS",
+    "TRAIN_SEED_BASE",
+    "TrainingExample",
+    "examples_for_problem",
+    "generate_examples",
+    "plan_text",
+    "load_generated",
+    "read_examples",
+    "subproblems",
+    "training_items",
+    "write_examples",
+]
+
+#: The plan-sampling prompt the policy is trained on and the MCTS planner then uses.
+POLICY_PROMPT = "plan_policy_v1"
+#: The training tasks, in the order they are generated per problem.
+TASKS = ("plan", "decompose", "formulate")
+#: Training problems use seeds >= this; the sweep and the evaluation use seed 0.
+TRAIN_SEED_BASE = 1000
+_BFS_STATES = 5_000
+_WHOLE_MAX_N = 3
+_FD_TIME_S = 5.0
+
+
+@dataclass(frozen=True, slots=True)
+class TrainingExample:
+    """One prompt and the reply the policy should give, with where it came from."""
+
+    task: str
+    domain: str
+    n: int
+    seed: int
+    index: int
+    part: int
+    messages: tuple[ChatMessage, ...]
+    target: str
+
+    @property
+    def key(self) -> str:
+        """Return a short stable identity (domain, size, seed, index, task, part)."""
+        return f"{self.domain}/n{self.n}/s{self.seed}/i{self.index}/{self.task}/{self.part}"
+
+    def to_record(self) -> dict[str, Any]:
+        """Return the JSON form (one line of ``examples.jsonl``)."""
+        return {
+            "task": self.task,
+            "domain": self.domain,
+            "n": self.n,
+            "seed": self.seed,
+            "index": self.index,
+            "part": self.part,
+            "messages": [{"role": m.role, "content": m.content} for m in self.messages],
+            "target": self.target,
+        }
+
+    @classmethod
+    def from_record(cls, data: dict[str, Any]) -> TrainingExample:
+        """Read the form ``to_record`` writes."""
+        return cls(
+            task=str(data["task"]),
+            domain=str(data["domain"]),
+            n=int(data["n"]),
+            seed=int(data["seed"]),
+            index=int(data["index"]),
+            part=int(data["part"]),
+            messages=tuple(ChatMessage(m["role"], m["content"]) for m in data["messages"]),
+            target=str(data["target"]),
+        )
+
+
+def plan_text(plan: Plan) -> str:
+    """Write a plan as the policy should: one ``(name arg ...)`` per line, nothing else."""
+    return "\n".join(str(step) for step in plan.steps)
+
+
+class _Recorder:
+    """A subgoal planner that solves with shortest plans and keeps every solved sub-task."""
+
+    name = "policy-data"
+
+    def __init__(self) -> None:
+        self.solved: list[tuple[Task, Plan]] = []
+        self._bfs = BreadthFirstSearch(max_states=_BFS_STATES)
+
+    def solve(self, task: Task, budget: Budget) -> PlanResult:
+        result = _shortest(task, self._bfs, budget)
+        if result.status.solved and result.plan is not None and result.plan.steps:
+            self.solved.append((task, result.plan))
+        return result
+
+
+def _shortest(task: Task, bfs: Planner, budget: Budget) -> PlanResult:
+    result = bfs.solve(task, budget)
+    if result.status.solved:
+        return result
+    for alias in ("seq-opt-lmcut", "lama-first"):
+        result = make_planner("fd", alias=alias).solve(task, Budget(time_s=_FD_TIME_S))
+        if result.status.solved:
+            return result
+    return result
+
+
+def _checked(task: Task, plan: Plan, what: str) -> str:
+    report = validate(task, plan)
+    if not report.valid:
+        why = report.failure or f"unmet goals {[str(g) for g in report.unmet_goals]}"
+        raise ConfigError(f"{what}: the target plan does not validate: {why}")
+    return plan_text(plan)
+
+
+def subproblems(task: Task, budget: Budget) -> list[tuple[Task, Plan]]:
+    """Return the sub-problems the pipeline hands its subgoal planner, each with a shortest plan.
+
+    The goal-agenda decomposer splits the goal; each sub-task starts in the state the
+    sub-plans before it reached (``NeuroSymbolicPlanner`` with a recording subgoal planner).
+    """
+    from nsplan.pipeline.agenda import AgendaDecomposer
+    from nsplan.pipeline.planner import NeuroSymbolicPlanner
+
+    recorder = _Recorder()
+    NeuroSymbolicPlanner(AgendaDecomposer(), recorder, eliminate=False).solve(task, budget)
+    return recorder.solved
+
+
+def load_generated(domain_name: str, n: int, seed: int, index: int) -> Task:
+    """Generate one benchmark problem and read it as a task."""
+    from nsplan.pddl import parse_problem
+
+    problem = get_domain(domain_name).generate(n, seed, index)
+    return parse_problem(_parsed_domain(domain_name), problem.problem_pddl)
+
+
+def examples_for_problem(
+    domain_name: str,
+    n: int,
+    seed: int,
+    index: int,
+    tasks: Sequence[str] = TASKS,
+    *,
+    time_s: float = 30.0,
+) -> list[TrainingExample]:
+    """Make the training examples of one generated problem (module docstring)."""
+    from nsplan.pddl import parse_problem
+    from nsplan.pipeline.agenda import AgendaDecomposer
+    from nsplan.pipeline.decompose_llm import decomposition_prompt
+    from nsplan.pipeline.examples import decomposition_example
+    from nsplan.pipeline.formulation import formulation_example, formulation_messages
+
+    unknown = sorted(set(tasks) - set(TASKS))
+    if unknown:
+        raise ConfigError(f"unknown training task(s) {unknown}; known: {', '.join(TASKS)}")
+    domain = get_domain(domain_name)
+    problem = domain.generate(n, seed, index)
+    task = parse_problem(_parsed_domain(domain_name), problem.problem_pddl)
+    out: list[TrainingExample] = []
+
+    def example(
+        kind: str, part: int, messages: Sequence[ChatMessage], target: str
+    ) -> TrainingExample:
+        return TrainingExample(kind, domain_name, n, seed, index, part, tuple(messages), target)
+
+    budget = Budget(time_s=time_s)
+    if "plan" in tasks:
+        for part, (sub, plan) in enumerate(subproblems(task, budget)):
+            target = _checked(sub, plan, f"{problem.name} sub-problem {part}")
+            out.append(example("plan", part, _plan_messages(sub), target))
+        if n <= _WHOLE_MAX_N:
+            whole = _shortest(task, BreadthFirstSearch(max_states=_BFS_STATES), budget)
+            if whole.status.solved and whole.plan is not None:
+                target = _checked(task, whole.plan, f"{problem.name} whole problem")
+                out.append(example("plan", -1, _plan_messages(task), target))
+    if "decompose" in tasks:
+        dec = AgendaDecomposer().decompose(task, task.init, task.goal, budget)
+        if len(dec.subgoals) > 1:
+            lines = [
+                f"{i}. {' '.join(str(lit) for lit in sg)}"
+                for i, sg in enumerate(dec.subgoals, start=1)
+            ]
+            prompt = decomposition_prompt(task, decomposition_example(task))
+            out.append(example("decompose", 0, (ChatMessage("user", prompt),), "\n".join(lines)))
+    if "formulate" in tasks:
+        shot = formulation_example(domain.domain_pddl)
+        messages = formulation_messages(
+            domain.domain_pddl, problem.scene_text, problem.goal_text, shot
+        )
+        out.append(example("formulate", 0, messages, problem.problem_pddl.strip()))
+    return out
+
+
+def _plan_messages(task: Task) -> tuple[ChatMessage, ...]:
+    return plan_prompt(task, (), version=POLICY_PROMPT)
+
+
+_DOMAINS: dict[str, Any] = {}
+
+
+def _parsed_domain(name: str) -> Any:
+    from nsplan.pddl import parse_domain
+
+    if name not in _DOMAINS:
+        _DOMAINS[name] = parse_domain(get_domain(name).domain_pddl)
+    return _DOMAINS[name]
+
+
+#: One problem to make examples of: domain, size, seed, index, tasks.
+Item = tuple[str, int, int, int, tuple[str, ...]]
+
+
+def training_items(
+    problems: Mapping[str, int],
+    ns: Sequence[int],
+    secondary: int,
+    *,
+    seed: int = TRAIN_SEED_BASE,
+) -> list[Item]:
+    """List the problems of a training set, in the order their examples are written.
+
+    Per domain (in the given order), ``problems[domain]`` problems per size for the plan
+    task; then ``secondary`` problems per domain and size for the decomposition and
+    formulation tasks. Problem ``k`` is index ``k % 100`` of seed ``seed + k // 100``, so a
+    larger count extends a smaller one without changing it.
+    """
+    if seed < TRAIN_SEED_BASE:
+        raise ConfigError(
+            f"training seeds start at {TRAIN_SEED_BASE} (seed 0 is the sweep's and the "
+            f"evaluation's), got {seed}"
+        )
+    for name in problems:
+        get_domain(name)  # an unknown name is a clear error before any work
+    items: list[Item] = []
+    for name, count in problems.items():
+        for k in range(count):
+            items.extend((name, n, seed + k // 100, k % 100, ("plan",)) for n in ns)
+    for k in range(secondary):
+        for name in problems:
+            items.extend(
+                (name, n, seed + k // 100, k % 100, ("decompose", "formulate")) for n in ns
+            )
+    return items
+
+
+def _examples_of(item: Item) -> list[TrainingExample]:
+    name, n, seed, index, tasks = item
+    return examples_for_problem(name, n, seed, index, tasks)
+
+
+def generate_examples(items: Sequence[Item], jobs: int = 1) -> Iterator[TrainingExample]:
+    """Yield the examples of ``items`` in item order, made by ``jobs`` processes."""
+    if jobs <= 1:
+        for item in items:
+            yield from _examples_of(item)
+        return
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        for examples in pool.imap(_examples_of, items, chunksize=1):
+            yield from examples
+
+
+def write_examples(path: Path, examples: Iterable[TrainingExample]) -> tuple[int, str]:
+    """Write examples as JSON lines (atomically); return their count and SHA-256."""
+    digest = hashlib.sha256()
+    tmp = path.with_name(path.name + ".part")
+    count = 0
+    with tmp.open("w", encoding="utf-8") as fh:
+        for ex in examples:
+            line = json.dumps(ex.to_record(), sort_keys=True) + "\n"
+            digest.update(line.encode())
+            fh.write(line)
+            count += 1
+    tmp.replace(path)
+    return count, digest.hexdigest()
+
+
+def read_examples(path: Path) -> list[TrainingExample]:
+    """Read what ``write_examples`` wrote."""
+    try:
+        lines = path.read_text("utf-8").splitlines()
+    except OSError as exc:
+        raise ConfigError(f"cannot read training examples {path}: {exc}") from exc
+    return [TrainingExample.from_record(json.loads(line)) for line in lines if line.strip()]

@@ -1,0 +1,142 @@
+"""The shipped LoRA policy: it loads, changes the model, is in every key and record, and helps."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from nsplan.bench.config import BenchConfig, parse_methods
+from nsplan.errors import LLMConfigError
+from nsplan.llm import ChatMessage, LLMRequest, ModelIdentity, make_model, request_key
+from nsplan.llm.spec import adapter_identity
+from nsplan.mcts import MCTSPlanner
+from nsplan.planners import Budget
+from nsplan.policy.adapter import load_adapter, shipped_adapter_dir
+from nsplan.policy.data import POLICY_PROMPT, load_generated, subproblems
+
+_EMBEDDED = [pytest.mark.embedded, pytest.mark.slow]
+
+
+def test_shipped_adapter_matches_its_manifest() -> None:
+    info = load_adapter(shipped_adapter_dir())
+    assert info.prompt == POLICY_PROMPT
+    assert info.path.stat().st_size < 12_000_000  # a few MB, committed
+    assert info.identity.startswith(info.name + "@") and info.sha256.startswith(
+        info.identity.split("@")[1]
+    )
+
+
+def test_adapter_is_part_of_identity_and_cache_key() -> None:
+    tuned, base = make_model("embedded"), make_model("embedded?adapter=none")
+    tuned_fp, base_fp = dict(tuned.identity.fingerprint), dict(base.identity.fingerprint)
+    assert tuned_fp["adapter"] == load_adapter(shipped_adapter_dir()).identity
+    assert tuned_fp["adapter_prompt"] == POLICY_PROMPT and "adapter" not in base_fp
+    request = LLMRequest(messages=(ChatMessage("user", "hi"),), max_tokens=4)
+    assert request_key(tuned.identity, request) != request_key(base.identity, request)
+    half = make_model("embedded?adapter_scale=0.5")
+    assert request_key(half.identity, request) != request_key(tuned.identity, request)
+
+
+def test_bench_records_name_the_adapter() -> None:
+    methods = parse_methods("symbolic:decomposer=agenda")
+    tuned = BenchConfig(("gripper-new",), (2,), 1, methods, llm="embedded")
+    base = BenchConfig(("gripper-new",), (2,), 1, methods, llm="embedded?adapter=none")
+    assert tuned.items()[0].llm_adapter == adapter_identity("embedded") is not None
+    assert base.items()[0].llm_adapter is None
+    assert tuned.config_hash != base.config_hash  # a retrained policy is another model
+    assert adapter_identity("openai:gpt-4o") is None
+
+
+def test_bad_adapters_are_named(tmp_path: Path) -> None:
+    with pytest.raises(LLMConfigError, match="no adapter folder"):
+        make_model(f"embedded?adapter={tmp_path / 'missing'}")
+    copy = tmp_path / "copy"
+    shutil.copytree(shipped_adapter_dir(), copy)
+    data = bytearray((copy / "adapter.gguf").read_bytes())
+    data[-1] ^= 0xFF
+    (copy / "adapter.gguf").write_bytes(bytes(data))
+    with pytest.raises(LLMConfigError, match="does not match its manifest"):
+        make_model(f"embedded?adapter={copy}")
+
+
+class _PolicyIdentity:
+    """A scripted model whose identity names the policy prompt (stage logic only)."""
+
+    def __init__(self, inner: object, prompt: str) -> None:
+        self._inner = inner
+        self._prompt = prompt
+
+    @property
+    def identity(self) -> ModelIdentity:
+        return ModelIdentity("scripted", "scripted", (("adapter_prompt", self._prompt),))
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._inner, name)
+
+
+def test_mcts_planner_samples_the_policy_with_its_own_prompt() -> None:
+    from mcts.mcts_support import ScriptedModel
+
+    task = load_generated("gripper-new", 2, 0, 0)
+    sub, plan = subproblems(task, Budget(time_s=30))[0]
+    scripted = ScriptedModel([["\n".join(str(s) for s in plan.steps)]])
+    model = _PolicyIdentity(scripted, POLICY_PROMPT)
+    result = MCTSPlanner(model, examples=(), fallback=None, ns=2).solve(  # type: ignore[arg-type]
+        sub, Budget(time_s=30)
+    )
+    assert result.status.solved and result.details["pure_success"]
+    assert result.details["prompt"] == POLICY_PROMPT
+    sent = scripted.requests[0]
+    assert sent.messages[0].content.startswith("Write a plan, one action per line.")
+    assert sent.max_tokens == 512
+    plain = MCTSPlanner(scripted, examples=(), fallback=None, ns=2)  # type: ignore[arg-type]
+    assert plain.solve(sub, Budget(time_s=30)).details["prompt"] == "plan_v1"
+
+
+@pytest.mark.parametrize("spec", ["embedded?threads=1"])
+@pytest.mark.embedded
+def test_adapter_changes_the_models_log_probabilities(spec: str) -> None:
+    task = load_generated("blocksworld-new", 2, 0, 0)
+    sub, _ = subproblems(task, Budget(time_s=30))[0]
+    from nsplan.mcts.sampling import plan_prompt
+
+    request = LLMRequest(
+        messages=plan_prompt(sub, (), version=POLICY_PROMPT), max_tokens=12, temperature=0.0
+    )
+    tuned = make_model(spec).complete(request).samples[0]
+    base = make_model(spec + "&adapter=none").complete(request).samples[0]
+    assert tuned.tokens and base.tokens
+    if tuned.text == base.text:
+        assert [t.logprob for t in tuned.tokens] != [t.logprob for t in base.tokens]
+    # The tuned policy writes an action of the domain from its first token on.
+    assert tuned.text.lstrip().startswith("(")
+
+
+def _applicable(spec: str, subs: list[tuple[object, object]], examples: bool) -> tuple[int, int]:
+    from nsplan.pipeline.examples import planning_examples
+
+    model = make_model(spec)
+    accepted = checked = 0
+    for sub, _ in subs:
+        shots = planning_examples(sub, 3, 0) if examples else ()  # type: ignore[arg-type]
+        planner = MCTSPlanner(model, examples=shots, ns=3, resample_rounds=0, fallback=None)
+        result = planner.solve(sub, Budget(time_s=120))  # type: ignore[arg-type]
+        n = int(result.stats["checked_actions"])
+        checked += n
+        accepted += round(float(result.stats["applicable_share"]) * n)
+    model.close()
+    return accepted, checked
+
+
+@pytest.mark.slow
+@pytest.mark.embedded
+def test_tuned_policy_samples_more_applicable_actions_than_the_base_model() -> None:
+    """Held-out sub-problems (seed 0, never trained on), the plan grammar for both."""
+    task = load_generated("blocksworld-new", 3, 0, 1)
+    subs = subproblems(task, Budget(time_s=30))[:2]
+    tuned = _applicable("embedded?threads=1", subs, examples=False)
+    base = _applicable("embedded?threads=1&adapter=none", subs, examples=True)
+    assert tuned[1] > 0
+    assert tuned[0] / tuned[1] > (base[0] / base[1] if base[1] else 0.0)
