@@ -20,7 +20,7 @@ prints the Markdown tables the README shows.
     python benchmarks/bench_policy.py --level sub --configs base-grammar,tuned --sizes 2,4,6
     python benchmarks/bench_policy.py --level problem --configs tuned --methods agenda \\
         --sizes 2-6 --problems 3
-    python benchmarks/bench_policy.py --summary
+    python benchmarks/bench_policy.py --summary benchmarks/results/policy-*.jsonl --parts 2
 """
 
 from __future__ import annotations
@@ -171,7 +171,7 @@ def run_problem(args: argparse.Namespace, config: str) -> None:
                         if method == "cot":
                             spec += f":grammar={'true' if constrain == 'grammar' else 'false'}"
                         else:
-                            spec += f",constrain={constrain}"
+                            spec += f",constrain={constrain}{args.mcts_extra}"
                         planner = make_method(spec, model=model, seed=0)
                         result = planner.solve(task, budget)
                         record["pure"] = result.status.solved
@@ -186,17 +186,23 @@ def _share(values: list[float]) -> str:
     return f"{sum(values) / len(values):.2f}" if values else "-"
 
 
-def summary(path: Path) -> str:
-    """Return the Markdown tables of a results file."""
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+def summary(paths: list[Path], parts: int | None = None) -> str:
+    """Return the Markdown tables of results files (sub-problems ``part < parts`` only)."""
+    rows = [
+        json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()
+    ]
+    if parts is not None:
+        rows = [r for r in rows if r["level"] != "sub" or r["part"] < parts]
     out = []
     sub: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["level"] == "sub":
             sub[(r["config"], r["domain"], r["n"])].append(r)
     if sub:
-        out.append("| config | domain | n | sub-problems | applicable share | tree holds a "
-                   "solution | pure MCTS success |")
+        out.append(
+            "| config | domain | n | sub-problems | applicable share | tree holds a "
+            "solution | pure MCTS success |"
+        )
         out.append("|---|---|---|---|---|---|---|")
         for (config, domain, n), rs in sorted(sub.items()):
             checked = sum(r["checked"] for r in rs)
@@ -204,8 +210,10 @@ def summary(path: Path) -> str:
             share = f"{accepted / checked:.2f} ({round(accepted)}/{checked})" if checked else "-"
             trees = sum(r["tree_solution"] for r in rs)
             pure = sum(r["pure"] for r in rs)
-            out.append(f"| {config} | {domain} | {n} | {len(rs)} | {share} | "
-                       f"{trees}/{len(rs)} | {pure}/{len(rs)} |")
+            out.append(
+                f"| {config} | {domain} | {n} | {len(rs)} | {share} | "
+                f"{trees}/{len(rs)} | {pure}/{len(rs)} |"
+            )
     prob: dict[tuple[str, str, str], dict[int, list[bool]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
         if r["level"] == "problem":
@@ -213,14 +221,18 @@ def summary(path: Path) -> str:
     if prob:
         sizes = sorted({n for v in prob.values() for n in v})
         out.append("")
-        out.append("| config | method | domain | " + " | ".join(f"n={n}" for n in sizes)
-                   + " | all |")
+        out.append(
+            "| config | method | domain | " + " | ".join(f"n={n}" for n in sizes) + " | all |"
+        )
         out.append("|---|---|---|" + "---|" * (len(sizes) + 1))
         for (config, method, domain), by_n in sorted(prob.items()):
             cells = [f"{sum(by_n[n])}/{len(by_n[n])}" if by_n.get(n) else "-" for n in sizes]
             total = [x for v in by_n.values() for x in v]
-            out.append(f"| {config} | {method} | {domain} | " + " | ".join(cells)
-                       + f" | {sum(total)}/{len(total)} |")
+            out.append(
+                f"| {config} | {method} | {domain} | "
+                + " | ".join(cells)
+                + f" | {sum(total)}/{len(total)} |"
+            )
     return "\n".join(out)
 
 
@@ -235,20 +247,34 @@ def main(argv: list[str]) -> int:
     p.add_argument("--max-subs", type=int, default=4, help="sub-problems per problem")
     p.add_argument("--ns", type=int, default=5)
     p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument(
+        "--mcts",
+        default="",
+        metavar="K=V,...",
+        help="extra MCTS method parameters, e.g. temperature=0.3,resample_rounds=3",
+    )
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/policy.jsonl"))
-    p.add_argument("--summary", action="store_true", help="print the tables and stop")
+    p.add_argument(
+        "--summary",
+        nargs="*",
+        type=Path,
+        metavar="FILE",
+        help="print the tables of these results files (default: --out) and stop",
+    )
+    p.add_argument("--parts", type=int, help="summary: only the first N sub-problems each")
     args = p.parse_args(argv)
-    if args.summary:
-        print(summary(args.out))
+    if args.summary is not None:
+        print(summary(args.summary or [args.out], args.parts))
         return 0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.domains = args.domains.split(",")
     args.sizes = _sizes(args.sizes)
     args.methods = args.methods.split(",")
+    args.mcts_extra = f",{args.mcts}" if args.mcts else ""
     for config in args.configs.split(","):
         (run_sub if args.level == "sub" else run_problem)(args, config)
-    print(summary(args.out))
+    print(summary([args.out]))
     return 0
 
 

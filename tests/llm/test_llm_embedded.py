@@ -118,10 +118,15 @@ def test_spec_options_reach_the_runtime() -> None:
 
 def test_identity_is_path_independent(tmp_path: Path) -> None:
     """A copy of the GGUF elsewhere has the same identity, so caches travel between machines."""
-    original = make_model("embedded")
+    original = make_model("embedded?adapter=none")
     copy = tmp_path / "SmolLM2-135M-Instruct.Q4_1.gguf"
     copy.write_bytes(find_embedded_model().read_bytes())
     assert make_model(f"gguf:{copy}").identity == original.identity
+    # With the shipped adapter named explicitly, gguf: is the same model as embedded.
+    from nsplan.policy.adapter import shipped_adapter_dir
+
+    tuned = make_model(f"gguf:{copy}?adapter={shipped_adapter_dir()}")
+    assert tuned.identity == make_model("embedded").identity != original.identity
 
 
 def test_parallel_slots_return_every_sample() -> None:
