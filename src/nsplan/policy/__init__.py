@@ -5,34 +5,35 @@
 as a GGUF LoRA file for llama.cpp, and ``adapter`` finds the shipped adapter and its identity.
 """
 
-from nsplan.policy.adapter import SHIPPED_ADAPTER, AdapterInfo, load_adapter, shipped_adapter_dir
-from nsplan.policy.data import (
-    POLICY_PROMPT,
-    TRAIN_SEED_BASE,
-    TrainingExample,
-    examples_for_problem,
-    generate_examples,
-    subproblems,
-    training_items,
-)
-from nsplan.policy.export import export_gguf_lora
-from nsplan.policy.train import TOKENS_PER_HOUR, TrainConfig, TrainResult, train
+from __future__ import annotations
 
-__all__ = [
-    "POLICY_PROMPT",
-    "SHIPPED_ADAPTER",
-    "TOKENS_PER_HOUR",
-    "TRAIN_SEED_BASE",
-    "AdapterInfo",
-    "TrainConfig",
-    "TrainResult",
-    "TrainingExample",
-    "examples_for_problem",
-    "export_gguf_lora",
-    "generate_examples",
-    "load_adapter",
-    "shipped_adapter_dir",
-    "subproblems",
-    "train",
-    "training_items",
-]
+import importlib
+from typing import Any
+
+#: Public name -> defining module; imported on first use (PEP 562), so that loading the
+#: shipped adapter (``nsplan.policy.adapter``) does not import the data and training code.
+_WHERE = {
+    "SHIPPED_ADAPTER": "adapter",
+    "AdapterInfo": "adapter",
+    "load_adapter": "adapter",
+    "shipped_adapter_dir": "adapter",
+    "POLICY_PROMPT": "data",
+    "TRAIN_SEED_BASE": "data",
+    "TrainingExample": "data",
+    "examples_for_problem": "data",
+    "generate_examples": "data",
+    "subproblems": "data",
+    "training_items": "data",
+    "export_gguf_lora": "export",
+    "TOKENS_PER_HOUR": "train",
+    "TrainConfig": "train",
+    "TrainResult": "train",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'nsplan.policy' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"nsplan.policy.{_WHERE[name]}"), name)

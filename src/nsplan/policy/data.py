@@ -238,15 +238,11 @@ def _plan_messages(task: Task) -> tuple[ChatMessage, ...]:
     return plan_prompt(task, (), version=POLICY_PROMPT)
 
 
-_DOMAINS: dict[str, Any] = {}
-
-
 def _parsed_domain(name: str) -> Any:
+    """Parse a benchmark domain (about a millisecond: no cache, so no module state)."""
     from nsplan.pddl import parse_domain
 
-    if name not in _DOMAINS:
-        _DOMAINS[name] = parse_domain(get_domain(name).domain_pddl)
-    return _DOMAINS[name]
+    return parse_domain(get_domain(name).domain_pddl)
 
 
 #: One problem to make examples of: domain, size, seed, index, tasks.
