@@ -136,3 +136,10 @@ def test_sampled_target_text_parses_as_the_planner_reads_it() -> None:
     completion = Completion((sample,), Usage(0, 0, 0.0), "scripted")
     plans, _ = parse_samples(sub, completion)
     assert [str(s.step) for s in plans[0].steps] == ex.target.splitlines()
+
+
+def test_policy_export_without_a_checkpoint_is_refused(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "nsplan", "policy", "export", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and "holds no checkpoint" in done.stderr
+    assert not (tmp_path / "adapter.gguf").exists()
