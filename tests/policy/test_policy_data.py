@@ -143,3 +143,34 @@ def test_policy_export_without_a_checkpoint_is_refused(tmp_path: Path) -> None:
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert done.returncode == 2 and "holds no checkpoint" in done.stderr
     assert not (tmp_path / "adapter.gguf").exists()
+
+
+def test_policy_commands_name_bad_input(tmp_path: Path) -> None:
+    garbage = tmp_path / "garbage.jsonl"
+    garbage.write_bytes(b"\xff\xfe\x00garbage")
+    wrong = tmp_path / "wrong.jsonl"
+    wrong.write_text('{"a": 1}\n')
+    base = [sys.executable, "-m", "nsplan", "policy"]
+    cases = [
+        (["train", "--out", str(tmp_path / "o"), "--examples", str(garbage)], "cannot read"),
+        (["train", "--out", str(tmp_path / "o"), "--examples", str(wrong)], "wrong.jsonl:1"),
+        (["train", "--out", str(tmp_path / "o"), "--tokens", "-5"], "must be positive"),
+        (["train", "--out", str(garbage)], "is a file"),
+        (["data", "--out", str(tmp_path / "no" / "x.jsonl")], "does not exist"),
+        (["data", "--out", str(tmp_path)], "is a folder"),
+    ]
+    for argv, message in cases:
+        done = subprocess.run(base + argv, capture_output=True, text=True, check=False)
+        assert done.returncode == 2 and message in done.stderr, (argv, done.stderr)
+        assert "Traceback" not in done.stderr
+    assert not (tmp_path / "o").exists()  # refused before anything was made
+
+
+def test_interrupted_example_writing_leaves_no_file(tmp_path: Path) -> None:
+    def examples():  # type: ignore[no-untyped-def]
+        yield from examples_for_problem("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",))
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_examples(tmp_path / "x.jsonl", examples())
+    assert list(tmp_path.iterdir()) == []

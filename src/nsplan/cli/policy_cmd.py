@@ -133,6 +133,10 @@ def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, 
 
 def run_data(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Write the training examples."""
+    if not args.out.parent.is_dir():
+        raise ConfigError(f"--out {args.out}: the folder {args.out.parent} does not exist")
+    if args.out.is_dir():
+        raise ConfigError(f"--out {args.out} is a folder; name the .jsonl file to write")
     record = _write_data(args, args.out, err)
     print(json.dumps(record, sort_keys=True), file=out)
     return ExitCode.OK
@@ -144,14 +148,13 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
     from nsplan.policy.train import TOKENS_PER_HOUR, TrainConfig, train
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    examples = args.examples
-    if examples is None:
-        examples = args.out / "examples.jsonl"
-        if not examples.exists():
-            _write_data(args, examples, err)
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out} is a file, not a folder")
+    if args.examples is not None and not args.examples.is_file():
+        raise ConfigError(f"--examples {args.examples}: no such file")
+    examples = args.examples if args.examples is not None else args.out / "examples.jsonl"
     tokens = args.tokens if args.tokens is not None else int((args.hours or 1.0) * TOKENS_PER_HOUR)
-    cfg = TrainConfig(
+    cfg = TrainConfig(  # checked before any work
         examples=examples,
         out=args.out,
         tokens=tokens,
@@ -161,6 +164,10 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         seed=args.train_seed,
         threads=args.threads,
     )
+    if args.examples is None and not examples.exists():
+        args.out.mkdir(parents=True, exist_ok=True)
+        _write_data(args, examples, err)
+    # Otherwise the folder appears with the first checkpoint: bad examples leave nothing.
     with Progress(
         TextColumn("training"),
         BarColumn(),

@@ -222,8 +222,10 @@ class _PerDomainMCTS:
             from nsplan.pipeline.examples import planning_examples
 
             p = self._p
+            # A tuned policy is prompted without examples (its adapter names its prompt).
+            tuned = self._mod.adapter_prompt(self._model) is not None
             kwargs: dict[str, Any] = {
-                "examples": planning_examples(task, 3, self._seed),
+                "examples": () if tuned else planning_examples(task, 3, self._seed),
                 "ns": p["ns"],
                 "iterations": p["iterations"],
                 "constrain": p["constrain"],

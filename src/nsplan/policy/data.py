@@ -305,12 +305,16 @@ def write_examples(path: Path, examples: Iterable[TrainingExample]) -> tuple[int
     digest = hashlib.sha256()
     tmp = path.with_name(path.name + ".part")
     count = 0
-    with tmp.open("w", encoding="utf-8") as fh:
-        for ex in examples:
-            line = json.dumps(ex.to_record(), sort_keys=True) + "\n"
-            digest.update(line.encode())
-            fh.write(line)
-            count += 1
+    try:
+        with tmp.open("w", encoding="utf-8") as fh:
+            for ex in examples:
+                line = json.dumps(ex.to_record(), sort_keys=True) + "\n"
+                digest.update(line.encode())
+                fh.write(line)
+                count += 1
+    except BaseException:  # an error or Ctrl-C leaves no half-written file behind
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(path)
     return count, digest.hexdigest()
 
@@ -319,6 +323,14 @@ def read_examples(path: Path) -> list[TrainingExample]:
     """Read what ``write_examples`` wrote."""
     try:
         lines = path.read_text("utf-8").splitlines()
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read training examples {path}: {exc}") from exc
-    return [TrainingExample.from_record(json.loads(line)) for line in lines if line.strip()]
+    out = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            out.append(TrainingExample.from_record(json.loads(line)))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"{path}:{number}: not a training example ({exc})") from None
+    return out

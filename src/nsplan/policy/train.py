@@ -62,6 +62,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.tokens < 1:
             raise ConfigError(f"the token budget must be positive, got {self.tokens}")
+        if self.threads < 1:
+            raise ConfigError(f"threads must be at least 1, got {self.threads}")
         if self.rank < 1 or self.alpha < 1:
             raise ConfigError("rank and alpha must be positive")
         if "plan" not in self.mix or self.mix["plan"] <= 0:
