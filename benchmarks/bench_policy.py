@@ -48,13 +48,6 @@ METHODS = {
 DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
 
 
-def _sizes(text: str) -> list[int]:
-    if "-" in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(x) for x in text.split(",")]
-
-
 def _done(path: Path) -> set[str]:
     if not path.exists():
         return set()
@@ -269,7 +262,9 @@ def main(argv: list[str]) -> int:
         return 0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.domains = args.domains.split(",")
-    args.sizes = _sizes(args.sizes)
+    from nsplan.bench.config import parse_n_range
+
+    args.sizes = parse_n_range(args.sizes, "--sizes")
     args.methods = args.methods.split(",")
     args.mcts_extra = f",{args.mcts}" if args.mcts else ""
     for config in args.configs.split(","):

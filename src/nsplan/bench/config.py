@@ -41,8 +41,11 @@ MAX_N = 200
 MAX_PROBLEMS = 10_000
 
 
-def parse_n_range(text: str) -> tuple[int, ...]:
-    """Parse ``2..10``, ``3,5,7`` or ``4`` (ranges and lists may mix: ``2..4,8``)."""
+def parse_n_range(text: str, option: str = "--n") -> tuple[int, ...]:
+    """Parse ``2..10``, ``3,5,7`` or ``4`` (ranges and lists may mix: ``2..4,8``).
+
+    ``option`` names the command-line option in the error messages.
+    """
     ns: set[int] = set()
     for part in text.split(","):
         part = part.strip()
@@ -50,14 +53,14 @@ def parse_n_range(text: str) -> tuple[int, ...]:
         if m:
             lo, hi = int(m.group(1)), int(m.group(2))
             if lo > hi:
-                raise ConfigError(f"bad --n range {part!r}: {lo} > {hi}")
+                raise ConfigError(f"bad {option} range {part!r}: {lo} > {hi}")
             ns.update(range(lo, hi + 1))
         elif part.isdigit():
             ns.add(int(part))
         else:
-            raise ConfigError(f"bad --n value {part!r}: use e.g. 2..10, 3,5,7 or 4")
+            raise ConfigError(f"bad {option} value {part!r}: use e.g. 2..10, 3,5,7 or 4")
     if not ns or min(ns) < 1 or max(ns) > MAX_N:
-        raise ConfigError(f"--n values must lie in 1..{MAX_N}, got {text!r}")
+        raise ConfigError(f"{option} values must lie in 1..{MAX_N}, got {text!r}")
     return tuple(sorted(ns))
 
 
@@ -204,8 +207,7 @@ class BenchConfig:
     @property
     def config_hash(self) -> str:
         """Hash the item configuration: records with the same hash are comparable."""
-        text = json.dumps(self.item_config(), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return _config_hash(self.item_config())
 
     def sizes(self, domain: str) -> tuple[int, ...]:
         """Return the sizes swept for ``domain`` (those its generator accepts)."""
@@ -215,8 +217,8 @@ class BenchConfig:
 
     def items(self) -> tuple[WorkItem, ...]:
         """Return every work item, in a fixed order: domain, n, problem, method."""
-        h = self.config_hash
-        adapter = self.item_config()["llm_adapter"]
+        config = self.item_config()  # once: it hashes the LoRA adapter's file
+        h, adapter = _config_hash(config), config["llm_adapter"]
         return tuple(
             WorkItem(
                 domain=dom,
@@ -248,3 +250,8 @@ class BenchConfig:
             **self.item_config(),
             "config_hash": self.config_hash,
         }
+
+
+def _config_hash(item_config: dict[str, Any]) -> str:
+    text = json.dumps(item_config, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

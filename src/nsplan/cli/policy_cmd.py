@@ -70,7 +70,7 @@ def _data_options(p: argparse.ArgumentParser) -> None:
         + ",".join(f"{d}={k}" for d, k in DEFAULT_PROBLEMS.items())
         + ")",
     )
-    p.add_argument("--sizes", default="2-7", help="sizes n, as LO-HI or a comma list")
+    p.add_argument("--sizes", default="2-7", help="sizes n: LO-HI, LO..HI or a comma list")
     p.add_argument(
         "--secondary",
         type=int,
@@ -107,24 +107,12 @@ def _count(text: str) -> int:
     return value
 
 
-def _sizes(text: str) -> list[int]:
-    try:
-        if "-" in text:
-            lo, hi = (int(x) for x in text.split("-", 1))
-            sizes = list(range(lo, hi + 1))
-        else:
-            sizes = [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise ConfigError(f"--sizes must be LO-HI or a comma list, not {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise ConfigError(f"--sizes must name sizes >= 1, not {text!r}")
-    return sizes
-
-
 def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, Any]:
+    from nsplan.bench.config import parse_n_range
     from nsplan.policy.data import generate_examples, training_items, write_examples
 
-    items = training_items(_problems(args), _sizes(args.sizes), args.secondary, seed=args.seed)
+    sizes = parse_n_range(args.sizes, "--sizes")
+    items = training_items(_problems(args), sizes, args.secondary, seed=args.seed)
     print(f"making examples of {len(items)} problems with {args.jobs} job(s) ...", file=err)
     count, digest = write_examples(path, generate_examples(items, jobs=args.jobs))
     print(f"{count} examples -> {path} (sha256 {digest[:12]})", file=err)
@@ -146,6 +134,7 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Make the examples if needed, train or resume, and export the adapter."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from nsplan.policy.adapter import write_adapter
     from nsplan.policy.train import TOKENS_PER_HOUR, TrainConfig, train
 
     if args.out.exists() and not args.out.is_dir():
@@ -190,11 +179,11 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 err.flush()
 
         result = train(cfg, progress=progress)
-    manifest = _export(
+    manifest = write_adapter(
         args.out,
         cfg.to_record(),
         examples,
-        result_record={
+        result={
             "tokens": result.tokens,
             "steps": result.steps,
             "loss": round(result.loss, 4),
@@ -209,15 +198,17 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Export DIR's checkpoint to DIR/adapter.gguf."""
+    from nsplan.policy.adapter import write_adapter
+
     state = args.out / "checkpoint" / "state.json"
     if not state.exists():
         raise ConfigError(f"{args.out} holds no checkpoint ({state} is missing)")
     record = json.loads(state.read_text())
-    manifest = _export(
+    manifest = write_adapter(
         args.out,
         record["config"],
         None,
-        result_record={
+        result={
             "tokens": record["tokens"],
             "steps": record["step"],
             "loss": round(record["loss"], 4),
@@ -225,14 +216,6 @@ def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     )
     print(json.dumps(manifest, indent=1, sort_keys=True), file=out)
     return ExitCode.OK
-
-
-def _export(
-    out: Path, config: dict[str, Any], examples: Path | None, result_record: dict[str, Any]
-) -> dict[str, Any]:
-    from nsplan.policy.adapter import write_adapter
-
-    return write_adapter(out, config, examples, result_record)
 
 
 def _console(err: TextIO) -> Any:

@@ -150,8 +150,7 @@ def _shortest(task: Task, bfs: Planner, budget: Budget) -> PlanResult:
 def _checked(task: Task, plan: Plan, what: str) -> str:
     report = validate(task, plan)
     if not report.valid:
-        why = report.failure or f"unmet goals {[str(g) for g in report.unmet_goals]}"
-        raise ConfigError(f"{what}: the target plan does not validate: {why}")
+        raise ConfigError(f"{what}: the target plan does not validate: {report.describe()}")
     return plan_text(plan)
 
 
