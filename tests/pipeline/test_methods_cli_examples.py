@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import json
 import random
+import sys
 from pathlib import Path
 
 import pytest
 
+from mcts import mcts_support
 from nsplan.cli.main import main
 from nsplan.domains import get_domain
 from nsplan.errors import ConfigError
-from nsplan.model import Plan, validate
+from nsplan.model import Plan, Task, validate
 from nsplan.pddl import load_task, parse_task
 from nsplan.pipeline import (
     build_example,
@@ -19,7 +21,11 @@ from nsplan.pipeline import (
     planning_examples,
     subgoals_from_plan,
 )
+from nsplan.pipeline.agenda import AgendaDecomposer
+from nsplan.pipeline.decomposition import NoDecomposer
 from nsplan.pipeline.examples import load_example
+from nsplan.pipeline.planner import NeuroSymbolicPlanner
+from nsplan.planners import Budget, Planner
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
@@ -29,17 +35,20 @@ BW = IPC / "blocksworld"
 @pytest.mark.parametrize(
     "spec,needle",
     [
-        ("nope", "known: fd, symbolic"),
-        ("symbolic:colour=red", "valid: alias"),
-        ("symbolic:decomposer=magic", "decomposer must be one of"),
-        ("symbolic:max_depth=two", "not a valid int"),
-        ("symbolic:decomposer", "not key=value"),
-        ("cot", "needs a language model"),
-        ("symbolic", "needs a language model"),
+        ("nope", "unknown method 'nope'; known: fd, symbolic"),
+        ("symbolic:colour=red", r"unknown parameter\(s\) colour; valid: alias"),
+        ("symbolic:decomposer=magic", "decomposer must be one of llm, agenda, none"),
+        ("symbolic:max_depth=two", "max[-_]depth='two' is not a valid int"),
+        ("symbolic:decomposer", "'decomposer' is not key=value"),
+        ("mcts:ns=three", "ns='three' is not a valid int"),
+        ("mcts:nosuch=1", r"method mcts: unknown parameter\(s\) nosuch"),
+        ("cot", "method cot needs a language model"),
+        ("symbolic", "decomposer=llm needs a language model"),
     ],
 )
 def test_bad_method_specs_are_config_errors(spec: str, needle: str) -> None:
-    """Unknown names, parameters and values raise ConfigError saying what is valid."""
+    """Unknown names, parameters and values raise ConfigError naming the bad part and
+    (for names and parameters) what is valid."""
     with pytest.raises(ConfigError, match=needle):
         make_method(spec)
 
@@ -207,14 +216,89 @@ def test_cli_formulation_flags_are_checked_before_any_model_call(tmp_path: Path)
     assert main(["plan", domain, "--method", "fd"]) == 2
 
 
-@pytest.mark.parametrize("spec", ["mcts", "mcts-nodecomp:ns=3", "cot"])
-def test_model_methods_build_or_name_the_missing_module(spec: str) -> None:
-    """With a model, mcts/cot build a planner, or raise ConfigError naming the missing module."""
-    from pipeline_support import ScriptedModel
+GOOD = "(unstack b2 b1)\n(put-down b2 p1)\n(pick-up b1 t1)"  # solves SUB
+BAD = "(unstack b2 b1)\n(pick-up b1 t1)"  # the hand is full: pick-up is inapplicable
 
-    try:
-        planner = make_method(spec, model=ScriptedModel(["1. (clear b1)"]))
-    except ConfigError as exc:
-        assert "nsplan.mcts" in str(exc) or "nsplan.pipeline.cot" in str(exc)
+
+@pytest.fixture(scope="module")
+def sub() -> Task:
+    """The first three witness steps of blocksworld-new n=2 as a problem (GOOD solves it)."""
+    task, plan = mcts_support.generated("blocksworld-new", 2)
+    return mcts_support.segment(task, plan, 0, 3)[0]
+
+
+@pytest.mark.parametrize(
+    ("spec", "name", "decomposer"),
+    [
+        ("mcts:decomposer=agenda", "mcts", AgendaDecomposer),
+        ("mcts-nodecomp:ns=3", "mcts-nodecomp", NoDecomposer),
+        ("cot", "cot", None),
+    ],
+)
+def test_model_methods_build_planners_named_after_the_method(
+    spec: str, name: str, decomposer: type | None
+) -> None:
+    """With a model, mcts, mcts-nodecomp and cot build a Planner that reports the method's
+    name; the MCTS methods plan each subgoal with the MCTS planner."""
+    planner = make_method(spec, model=mcts_support.ScriptedModel([[GOOD]]))
+    assert isinstance(planner, Planner)
+    assert planner.name == name
+    if decomposer is None:
+        assert not isinstance(planner, NeuroSymbolicPlanner)
     else:
-        assert planner.name == spec.split(":")[0]
+        assert isinstance(planner, NeuroSymbolicPlanner)
+        assert type(planner.decomposer) is decomposer
+        assert planner.subgoal_planner.name == "mcts"
+
+
+@pytest.mark.parametrize(
+    ("spec", "module"),
+    [
+        ("mcts:decomposer=agenda", "nsplan.mcts"),
+        ("mcts-nodecomp", "nsplan.mcts"),
+        ("cot", "nsplan.pipeline.cot"),
+    ],
+)
+def test_a_missing_optional_module_is_a_config_error_naming_it(
+    spec: str, module: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """When the method's module cannot be imported, make_method raises ConfigError naming it."""
+    monkeypatch.setitem(sys.modules, module, None)  # makes ``import module`` fail
+    with pytest.raises(ConfigError, match=f"needs {module}, which is not installed here"):
+        make_method(spec, model=mcts_support.ScriptedModel([[GOOD]]))
+
+
+@pytest.mark.parametrize("ns", [3, 4])
+def test_mcts_ns_sets_the_samples_per_model_call(sub: Task, ns: int) -> None:
+    """``ns=N`` asks the model for N plans in one call, and a sampled plan that reaches the
+    goal is the method's plan."""
+    model = mcts_support.ScriptedModel([[GOOD]])
+    planner = make_method(f"mcts-nodecomp:ns={ns},fallback=none,resample_rounds=0", model=model)
+    result = planner.solve(sub, Budget(30))
+    assert [r.n for r in model.requests] == [ns]
+    assert result.plan is not None and [str(s) for s in result.plan] == GOOD.split("\n")
+
+
+@pytest.mark.parametrize("rounds", [0, 2])
+def test_mcts_resample_rounds_sets_the_extra_rounds(sub: Task, rounds: int) -> None:
+    """With samples that never reach the goal and no fallback, the method asks the model
+    1 + resample_rounds times and ends without a plan."""
+    model = mcts_support.ScriptedModel([[BAD]])
+    spec = f"mcts-nodecomp:ns=2,fallback=none,resample_rounds={rounds}"
+    result = make_method(spec, model=model).solve(sub, Budget(30))
+    assert len(model.requests) == 1 + rounds
+    assert not result.solved and result.plan is None
+
+
+def test_mcts_fallback_symbolic_solves_what_the_samples_do_not(sub: Task) -> None:
+    """``fallback=symbolic`` hands a sub-problem the samples cannot solve to the symbolic
+    planner (a valid plan); ``fallback=none`` leaves it unsolved."""
+    results = {}
+    for fallback in ("symbolic", "none"):
+        spec = f"mcts-nodecomp:ns=2,fallback={fallback},resample_rounds=0"
+        model = mcts_support.ScriptedModel([[BAD]])
+        results[fallback] = make_method(spec, model=model).solve(sub, Budget(30))
+        assert len(model.requests) == 1
+    assert results["symbolic"].solved and results["symbolic"].plan is not None
+    assert validate(sub, results["symbolic"].plan).valid
+    assert not results["none"].solved and results["none"].plan is None
