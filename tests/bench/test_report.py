@@ -17,14 +17,27 @@ def _cells() -> dict[tuple[int, str], object]:
 
 
 def test_success_rates_and_times_match_hand_computed() -> None:
-    """n=2 cot: 1 of 2 succeeded, times 0.5 and 1.5 -> median 1.0; fd n=3 timed out: 0%."""
+    """n=2 cot: 1 of 2 succeeded; its timed-out run is left out of the time (1.5 s)."""
     cells = _cells()
     cot = cells[(2, "cot")]
     assert cot.runs == 2 and cot.successes == 1  # type: ignore[attr-defined]
     assert cot.success_rate == 0.5  # type: ignore[attr-defined]
-    assert cot.median_time_s == 1.0 and cot.mean_time_s == 1.0  # type: ignore[attr-defined]
+    assert cot.timeouts == 1 and cot.finished == 1  # type: ignore[attr-defined]
+    assert cot.median_time_s == 1.5 and cot.mean_time_s == 1.5  # type: ignore[attr-defined]
     assert cells[(3, "fd")].success_rate == 0.0  # type: ignore[attr-defined]
+    # fd n=3 only timed out: no planning time at all rather than its 120 s limit.
+    assert cells[(3, "fd")].median_time_s is None  # type: ignore[attr-defined]
     assert cells[(2, "fd")].median_time_s == 3.0  # type: ignore[attr-defined]
+
+
+def test_old_records_of_model_methods_split_pure_and_assisted() -> None:
+    """Records without ``plans_with_model`` are judged by method name: cot plans with the
+    model (its success with ``pure_success`` true is pure), fd and symbolic do not."""
+    cells = _cells()
+    cot = cells[(2, "cot")]
+    assert cot.plans_with_model and cot.pure_successes == 1  # type: ignore[attr-defined]
+    assert cot.assisted_successes == 0  # type: ignore[attr-defined]
+    assert not cells[(2, "symbolic")].plans_with_model  # type: ignore[attr-defined]
 
 
 def test_length_over_optimal_uses_the_runs_optimal_plans() -> None:
@@ -41,10 +54,10 @@ def test_tokens_per_problem_and_time_ratios() -> None:
     cells = _cells()
     assert cells[(2, "cot")].tokens_per_problem == 150.0  # type: ignore[attr-defined]
     ratios = time_ratios(aggregate(read_records(FIXTURE)))
-    # symbolic: n=2 median 2.0 / cot 1.0 = 2.0; n=3 8.0 / 2.0 = 4.0 -> mean 3.0
-    assert ratios["gripper-new"]["symbolic"] == pytest.approx(3.0)
-    # fd: n=2 3.0 / 1.0 = 3.0; n=3 120 / 2 = 60 -> 31.5
-    assert ratios["gripper-new"]["fd"] == pytest.approx(31.5)
+    # symbolic: n=2 median 2.0 / cot 1.5; n=3 8.0 / 2.0 = 4.0 -> mean (4/3 + 4) / 2
+    assert ratios["gripper-new"]["symbolic"] == pytest.approx((4 / 3 + 4.0) / 2)
+    # fd: n=2 3.0 / 1.5 = 2.0; n=3 timed out, no time -> 2.0
+    assert ratios["gripper-new"]["fd"] == pytest.approx(2.0)
 
 
 def test_write_report_makes_figure_and_tables(tmp_path: Path) -> None:
@@ -54,10 +67,13 @@ def test_write_report_makes_figure_and_tables(tmp_path: Path) -> None:
     assert names == ["figure.png", "figure.svg", "table.csv", "table.md"]
     assert (tmp_path / "rep" / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = (tmp_path / "rep" / "table.md").read_text()
-    assert "| gripper-new | 2 | cot | 2 | 50% | 1.000 |" in table
-    assert "symbolic | 3.00x" in table
+    assert (
+        "| gripper-new | 2 | cot | 2 | - | 50% (1/2) | 50% (1/2) | 0% (0/2) | 1 | 1.500 |" in table
+    )
+    assert "| gripper-new | 2 | fd | 2 | - | 100% (2/2) | - | - | 0 | 3.000 |" in table
+    assert "symbolic | 2.67x" in table
     csv = (tmp_path / "rep" / "table.csv").read_text().splitlines()
-    assert csv[0].startswith("domain,n,method,runs,successes,success_rate")
+    assert csv[0].startswith("domain,n,method,runs,distinct_problems,successes,success_rate")
     assert len(csv) == 1 + 6
 
 

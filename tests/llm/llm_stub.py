@@ -38,6 +38,7 @@ class Behaviour:
     overflow: bool = False  # 400 "maximum context length" error
     list_models: bool = True
     context_length: int = 2048
+    reply: str | None = None  # answer every sample with exactly this text (a scripted model)
 
 
 @dataclass
@@ -189,9 +190,13 @@ class StubServer:
         choices = []
         completion_tokens = 0
         for i in range(n):
-            pieces, logprobs, finish = _generate(
-                prompt, body.get("seed"), i, int(body.get("max_tokens") or 16)
-            )
+            if b.reply is not None:
+                pieces = [w if k == 0 else " " + w for k, w in enumerate(b.reply.split(" "))]
+                logprobs, finish = [-0.5] * len(pieces), "stop"
+            else:
+                pieces, logprobs, finish = _generate(
+                    prompt, body.get("seed"), i, int(body.get("max_tokens") or 16)
+                )
             text = "".join(pieces)
             completion_tokens += len(pieces)
             choice: dict[str, Any] = {"index": i, "finish_reason": finish}

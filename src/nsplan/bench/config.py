@@ -17,22 +17,28 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from nsplan.bench.methods import MethodSpec, parse_methods
+from nsplan.bench.methods import MethodSpec, parse_methods, resolve
 from nsplan.domains import domain_names, get_domain, paper_domains
 from nsplan.errors import ConfigError
+from nsplan.pipeline.methods import PAPER_SYMBOLIC
 
 __all__ = ["PRESETS", "BenchConfig", "WorkItem", "parse_n_range"]
 
-#: The paper's sweep: its three domains at their sizes, 30 problems each, and its methods.
+#: The paper's sweep: its three domains at their sizes, 30 problems each, and its methods in
+#: the paper's configuration: CoT with its worked examples; Fast Downward seq-opt-fdss-1;
+#: the Symbolic LLM planner with Fast Downward per subgoal (``PAPER_SYMBOLIC``); the MCTS LLM
+#: planner with n_s = 3, 4, 5 and without decomposition with n_s = 5, each with the
+#: registry's defaults, which are the paper's (no fallback, no re-sampling, temperature 0,
+#: no re-split).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {
         "domains": tuple(d.name for d in paper_domains()),
         "ns": None,  # each domain's own sweep sizes (Blocksworld-new from n = 3)
         "problems": 30,
-        "methods": ("cot,fd,symbolic,mcts:ns=3,mcts:ns=4,mcts:ns=5,mcts-nodecomp:ns=5"),
+        "methods": (f"cot,fd,{PAPER_SYMBOLIC},mcts:ns=3,mcts:ns=4,mcts:ns=5,mcts-nodecomp:ns=5"),
     },
 }
 
@@ -136,6 +142,9 @@ class BenchConfig:
     memory_mb: int | None = 4096
     cache: str | None = None
     cache_mode: str = "rw"
+    #: The model spec the model methods run (see ``model_spec``), fixed when the config is
+    #: made, so that a later change of ``$NSPLAN_LLM`` cannot change what it says.
+    resolved_llm: str = field(init=False, default="")
 
     def __post_init__(self) -> None:
         known = domain_names()
@@ -158,6 +167,7 @@ class BenchConfig:
             raise ConfigError(f"--seed must be >= 0, got {self.seed}")
         if self.cache_mode not in ("rw", "replay", "off"):
             raise ConfigError(f"--cache-mode must be rw, replay or off, not {self.cache_mode!r}")
+        object.__setattr__(self, "resolved_llm", self._resolve_llm())
 
     @classmethod
     def build(
@@ -190,15 +200,33 @@ class BenchConfig:
             **rest,
         )
 
+    def model_spec(self) -> str | None:
+        """Return the model spec the model methods run: ``--llm``, else ``$NSPLAN_LLM``, else
+        ``embedded``.
+
+        Resolved once, in the process that starts the sweep, so that every record names the
+        model that ran, whatever a worker's environment says. It is part of the item
+        configuration even when no method of this command asks a model, so that a run
+        directory of Fast Downward runs can later be extended with the model methods.
+        """
+        return self.resolved_llm
+
+    def _resolve_llm(self) -> str:
+        from nsplan.llm.spec import default_spec, parse_spec
+
+        text = self.llm or default_spec()
+        return str(parse_spec(text))  # a bad spec fails here, before any work
+
     def item_config(self) -> dict[str, Any]:
         """Return what shapes every record (not which items exist)."""
         from nsplan.llm.spec import adapter_identity
 
+        llm = self.model_spec()
         return {
-            "llm": self.llm,
+            "llm": llm,
             # The LoRA adapter the model spec loads (its hash): a retrained policy is
             # another model, so its records are not mixed with the old one's.
-            "llm_adapter": adapter_identity(self.llm),
+            "llm_adapter": adapter_identity(llm),
             "seed": self.seed,
             "time_limit_s": self.time_limit_s,
             "memory_mb": self.memory_mb,
@@ -219,6 +247,7 @@ class BenchConfig:
         """Return every work item, in a fixed order: domain, n, problem, method."""
         config = self.item_config()  # once: it hashes the LoRA adapter's file
         h, adapter = _config_hash(config), config["llm_adapter"]
+        uses = {m.label: resolve(m).uses_model for m in self.methods}
         return tuple(
             WorkItem(
                 domain=dom,
@@ -226,13 +255,13 @@ class BenchConfig:
                 index=i,
                 method=m,
                 seed=self.seed,
-                llm=self.llm,
+                llm=config["llm"] if uses[m.label] else None,
                 time_limit_s=self.time_limit_s,
                 memory_mb=self.memory_mb,
                 cache=self.cache,
                 cache_mode=self.cache_mode,
                 config_hash=h,
-                llm_adapter=adapter,
+                llm_adapter=adapter if uses[m.label] else None,
             )
             for dom in self.domains
             for n in self.sizes(dom)

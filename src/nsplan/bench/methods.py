@@ -1,9 +1,11 @@
 """Method specs of a sweep: ``name[:key=value,...]``, e.g. ``mcts:ns=3`` or ``fd:alias=lama-first``.
 
 A spec names one entry of the pipeline's method registry (``nsplan.pipeline.make_method``)
-and its parameters. Its *label* is the canonical text (parameters sorted), used as the
-method's name in records, tables and figures, so ``mcts:ns=3`` and ``mcts: ns=3`` are one
-method.
+and its parameters. Its *label* is the canonical text (parameters sorted, names with
+hyphens), used as the method's name in records, tables and figures, so ``mcts:ns=3``,
+``mcts: ns=3`` are one method, and ``max_depth=1`` is ``max-depth=1``. A label names only
+what differs from the registry's defaults (the paper's configuration for the model
+methods); records carry every resolved parameter as well.
 """
 
 from __future__ import annotations
@@ -15,12 +17,14 @@ from typing import TYPE_CHECKING
 from nsplan.errors import ConfigError
 
 if TYPE_CHECKING:
-    from nsplan.llm import LanguageModel
+    from nsplan.llm import LanguageModel, UsageLedger
+    from nsplan.pipeline.methods import ResolvedMethod
     from nsplan.planners import Planner
 
-__all__ = ["MethodSpec", "build_planner", "check_methods", "parse_methods"]
+__all__ = ["MethodSpec", "build_planner", "check_methods", "parse_methods", "resolve"]
 
 _NAME = re.compile(r"[a-z][a-z0-9-]*")
+_KEY = re.compile(r"[a-z][a-z0-9_-]*")
 _VALUE = re.compile(r"[A-Za-z0-9_.+-]+")
 
 
@@ -43,8 +47,9 @@ class MethodSpec:
         for part in filter(None, (p.strip() for p in rest.split(";" if ";" in rest else ","))):
             key, eq, value = part.partition("=")
             key, value = key.strip(), value.strip()
-            if not eq or not _NAME.fullmatch(key) or not _VALUE.fullmatch(value):
+            if not eq or not _KEY.fullmatch(key) or not _VALUE.fullmatch(value):
                 raise ConfigError(f"bad parameter {part!r} in method {text!r}: use key=value")
+            key = key.replace("_", "-")
             if key in params:
                 raise ConfigError(f"parameter {key!r} given twice in method {text!r}")
             params[key] = value
@@ -83,24 +88,26 @@ def parse_methods(text: str) -> tuple[MethodSpec, ...]:
     return parsed
 
 
+def resolve(spec: MethodSpec) -> ResolvedMethod:
+    """Resolve a spec against the pipeline's registry (names, types and ranges checked)."""
+    from nsplan.pipeline.methods import resolve_method
+
+    return resolve_method(spec.label)
+
+
 def check_methods(specs: tuple[MethodSpec, ...]) -> None:
-    """Raise ConfigError, before anything runs, for a method or parameter not registered."""
-    from nsplan.pipeline import METHODS
-
+    """Raise ConfigError, before anything runs, for a method, parameter or value not valid."""
     for spec in specs:
-        method = METHODS.get(spec.name)
-        if method is None:
-            raise ConfigError(f"unknown method {spec.name!r}; known: {', '.join(sorted(METHODS))}")
-        unknown = sorted({k.replace("-", "_") for k, _ in spec.params} - set(method.params))
-        if unknown:
-            raise ConfigError(
-                f"method {spec.name}: unknown parameter(s) {', '.join(unknown)}; "
-                f"valid: {', '.join(sorted(method.params))}"
-            )
+        resolve(spec)
 
 
-def build_planner(spec: MethodSpec, model: LanguageModel | None, seed: int) -> Planner:
-    """Build the planner a spec names through the pipeline's registry."""
+def build_planner(
+    spec: MethodSpec,
+    model: LanguageModel | None,
+    seed: int,
+    ledger: UsageLedger | None = None,
+) -> Planner:
+    """Build the planner a spec names through the pipeline's registry; ``ledger`` books calls."""
     from nsplan.pipeline import make_method
 
-    return make_method(spec.label, model=model, seed=seed)
+    return make_method(resolve(spec), model=model, seed=seed, ledger=ledger)

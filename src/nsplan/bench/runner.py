@@ -7,14 +7,16 @@ problems, sizes or methods under the same item configuration) extends the run.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from nsplan.bench.config import BenchConfig, WorkItem
 from nsplan.bench.executors import Executor
+from nsplan.bench.problems import DistinctCount, distinct_problems
 from nsplan.bench.records import RecordStore
+from nsplan.errors import ConfigError
 
 __all__ = ["Progress", "SweepSummary", "run_sweep"]
 
@@ -39,6 +41,10 @@ class SweepSummary:
     ran: int
     succeeded: int
     repaired_torn_line: bool
+    #: Runs of the methods that plan with the model, and their pure successes (all records).
+    model_runs: int = 0
+    pure_succeeded: int = 0
+    distinct: tuple[DistinctCount, ...] = ()
 
     def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form."""
@@ -48,11 +54,41 @@ class SweepSummary:
             "ran": self.ran,
             "succeeded": self.succeeded,
             "repaired_torn_line": self.repaired_torn_line,
+            "model_runs": self.model_runs,
+            "pure_succeeded": self.pure_succeeded,
+            "distinct_problems": [d.to_record() for d in self.distinct],
         }
 
 
 def pending_items(config: BenchConfig, store: RecordStore) -> list[WorkItem]:
-    """Return the items of ``config`` that ``store`` does not hold yet, in sweep order."""
+    """Return the items of ``config`` that ``store`` does not hold yet, in sweep order.
+
+    A recorded item counts as done only if it ran with the parameters its label means now:
+    a label names what differs from the registry's defaults, so records made under other
+    defaults (an older nsplan) would be mixed with new ones under one label. They are
+    refused with the way out, never silently kept.
+    """
+    from nsplan.bench.methods import resolve
+
+    by_key = {str(r["key"]): r for r in store}
+    checked: dict[str, dict[str, Any]] = {}
+    for item in config.items():
+        record = by_key.get(item.key)
+        if record is None:
+            continue
+        label = item.method.label
+        if label not in checked:
+            resolved = resolve(item.method)
+            checked[label] = dict(resolved.params)
+            recorded = record.get("method_params")
+            old_default = recorded is None and resolved.plans_with_model
+            if old_default or (recorded is not None and recorded != checked[label]):
+                raise ConfigError(
+                    f"{store.path}: the records of method {label!r} were made with other "
+                    "parameters than the label means now (the defaults changed: the model "
+                    "methods now default to the paper's configuration): use another --out "
+                    "directory"
+                )
     return [item for item in config.items() if item.key not in store.done]
 
 
@@ -61,9 +97,16 @@ def run_sweep(
     run_dir: Path,
     executor: Executor,
     on_progress: Callable[[Progress], None] | None = None,
+    distinct: Sequence[DistinctCount] | None = None,
 ) -> SweepSummary:
-    """Run every pending item of ``config``, appending each record as it finishes."""
-    store = RecordStore(run_dir, config.to_record())
+    """Run every pending item of ``config``, appending each record as it finishes.
+
+    ``distinct`` is ``distinct_problems(config)`` when the caller has it already (it is
+    written into RUNDIR/run.json).
+    """
+    counts = tuple(distinct) if distinct is not None else distinct_problems(config)
+    run_config = config.to_record() | {"distinct_problems": [d.to_record() for d in counts]}
+    store = RecordStore(run_dir, run_config)
     total = len(config.items())
     todo = pending_items(config, store)
     skipped = total - len(todo)
@@ -84,4 +127,6 @@ def run_sweep(
     if on_progress is not None:
         on_progress(Progress(skipped, total, succeeded, skipped, None))
     executor.run(todo, on_record)
-    return SweepSummary(total, skipped, ran, succeeded, store.repaired)
+    model = [r for r in store if r.get("plans_with_model")]
+    pure = sum(1 for r in model if r.get("pure_success") is True)
+    return SweepSummary(total, skipped, ran, succeeded, store.repaired, len(model), pure, counts)

@@ -6,7 +6,12 @@ that a worker loads the embedded model once, not once per problem.
 
 Success is decided here, by nsplan's validator on the *original* task, never by the
 planner's word: a planner that reports a plan which does not validate is a failure with
-stage ``validation``.
+stage ``validation``. For the methods whose actions are meant to come from the model (CoT,
+MCTS) a success is *pure* when every action did (``PlanResult.by_model``: no symbolic
+fallback, no re-split subgoal) and *assisted* otherwise; other methods have neither.
+
+Model use is counted by one ``UsageLedger`` per worker, which every model call of every
+method goes through; a record holds the difference the run made to it.
 """
 
 from __future__ import annotations
@@ -19,11 +24,13 @@ from typing import TYPE_CHECKING, Any
 
 from nsplan import __version__
 from nsplan.bench.config import WorkItem
-from nsplan.bench.methods import build_planner
+from nsplan.bench.methods import build_planner, resolve
+from nsplan.llm import UsageLedger
 
 if TYPE_CHECKING:
-    from nsplan.llm import LanguageModel
+    from nsplan.llm import LanguageModel, StageUsage
     from nsplan.model import Domain
+    from nsplan.pipeline.methods import ResolvedMethod
     from nsplan.planners import Planner
 
 __all__ = ["WorkContext", "failure_record", "run_item"]
@@ -34,7 +41,7 @@ _STAGE_STATS = {
     "time_decomposition_s": "decomposition",
     "time_planning_s": "planning",
 }
-_COUNT_STATS = ("subgoals", "llm_calls", "prompt_tokens", "completion_tokens", "llm_time_s")
+_SOLVED_BY = ("model", "symbolic", "fallback", "resplit")
 
 
 @dataclass
@@ -42,10 +49,12 @@ class WorkContext:
     """What one worker keeps between items: the model and the planners, built on first use."""
 
     clock: Callable[[], float] = time.perf_counter
+    ledger: UsageLedger = field(default_factory=UsageLedger)
     _model: LanguageModel | None = None
     _model_spec: tuple[str | None, str | None, str] | None = None
     _planners: dict[str, Planner] = field(default_factory=dict)
     _domains: dict[str, Domain] = field(default_factory=dict)
+    _methods: dict[str, ResolvedMethod] = field(default_factory=dict)
 
     def domain(self, name: str, text: str) -> Domain:
         """Return the parsed domain ``name``: parsed once per worker, problems check against it."""
@@ -55,8 +64,18 @@ class WorkContext:
             self._domains[name] = parse_domain(text)
         return self._domains[name]
 
-    def model(self, item: WorkItem) -> LanguageModel:
-        """Return the item's model (cached wrapper when a cache file is given); not loaded yet."""
+    def method(self, item: WorkItem) -> ResolvedMethod:
+        """Return the item's method resolved against the registry, once per worker."""
+        label = item.method.label
+        if label not in self._methods:
+            self._methods[label] = resolve(item.method)
+        return self._methods[label]
+
+    def model(self, item: WorkItem) -> LanguageModel | None:
+        """Return the item's model (cached wrapper when a cache file is given), not loaded
+        yet; None for a method that asks no model."""
+        if item.llm is None:
+            return None
         spec = (item.llm, item.cache, item.cache_mode)
         if self._model is None or self._model_spec != spec:
             from nsplan.llm import CachedModel, CacheMode, LLMCache, make_model
@@ -72,7 +91,9 @@ class WorkContext:
         """Return the planner of the item's method, built once per worker."""
         label = item.method.label
         if label not in self._planners:
-            self._planners[label] = build_planner(item.method, self.model(item), item.seed)
+            self._planners[label] = build_planner(
+                item.method, self.model(item), item.seed, self.ledger
+            )
         return self._planners[label]
 
 
@@ -89,6 +110,7 @@ def _base(item: WorkItem) -> dict[str, Any]:
         "params": dict(item.method.params),
         "llm": item.llm,
         "llm_adapter": item.llm_adapter,
+        "llm_identity": None,
         "time_limit_s": item.time_limit_s,
         "memory_mb": item.memory_mb,
         "nsplan_version": __version__,
@@ -100,10 +122,18 @@ def failure_record(
     item: WorkItem, stage: str, reason: str, status: str, time_total_s: float
 ) -> dict[str, Any]:
     """Return the record of an item that produced no plan (timeout, crash, error)."""
+    try:
+        resolved: ResolvedMethod | None = resolve(item.method)
+    except Exception:  # a method that does not resolve is this record's error already
+        resolved = None
     return {
         **_base(item),
+        "method_params": dict(resolved.params) if resolved is not None else None,
+        "plans_with_model": resolved.plans_with_model if resolved is not None else None,
+        "problem_hash": None,
         "success": False,
         "pure_success": False,
+        "assisted_success": False,
         "status": status,
         "failure_stage": stage,
         "failure_reason": reason,
@@ -115,28 +145,67 @@ def failure_record(
         "time_validation_s": None,
         "planner_wall_s": None,
         "subgoals": None,
+        "solved_by": None,
         "llm_calls": None,
         "prompt_tokens": None,
         "completion_tokens": None,
         "llm_time_s": None,
+        "llm_stages": None,
         "fallback": None,
         "plan": None,
+    }
+
+
+def _usage_delta(before: dict[str, StageUsage], after: dict[str, StageUsage]) -> dict[str, Any]:
+    """Return what a run booked to the ledger: per stage and in total."""
+    stages: dict[str, dict[str, Any]] = {}
+    for name, now in after.items():
+        was = before.get(name)
+        calls = now.calls - (was.calls if was else 0)
+        if calls == 0:
+            continue
+        stages[name] = {
+            "calls": calls,
+            "samples": now.samples - (was.samples if was else 0),
+            "cached_samples": now.cached_samples - (was.cached_samples if was else 0),
+            "prompt_tokens": now.prompt_tokens - (was.prompt_tokens if was else 0),
+            "completion_tokens": now.completion_tokens - (was.completion_tokens if was else 0),
+            "wall_time_s": now.wall_time_s - (was.wall_time_s if was else 0.0),
+        }
+
+    def total(key: str) -> Any:
+        return sum(v[key] for v in stages.values())
+
+    return {
+        "llm_calls": total("calls"),
+        "prompt_tokens": total("prompt_tokens"),
+        "completion_tokens": total("completion_tokens"),
+        "llm_time_s": float(total("wall_time_s")),
+        "llm_stages": stages,
     }
 
 
 def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     """Plan one item and return its record; every failure becomes a record, never a raise."""
     from nsplan.domains import get_domain
-    from nsplan.model import validate
+    from nsplan.model import problem_hash, validate
     from nsplan.pddl import parse_problem
     from nsplan.planners import Budget
 
     start = ctx.clock()
+    usage_before = dict(ctx.ledger.stages())
+    identity: dict[str, Any] | None = None
+    resolved: ResolvedMethod | None = None
+    digest: str | None = None
     try:
+        resolved = ctx.method(item)
         domain = get_domain(item.domain)
         problem = domain.generate(item.n, item.seed, item.index)
         task = parse_problem(ctx.domain(item.domain, domain.domain_pddl), problem.problem_pddl)
+        digest = problem_hash(task)
         planner = ctx.planner(item)
+        model = ctx.model(item)
+        identity = model.identity.to_record() if model is not None else None
         budget = Budget(time_s=item.time_limit_s, memory_mb=item.memory_mb)
         result = planner.solve(task, budget)
     except Exception as exc:  # a record says what went wrong; the sweep goes on
@@ -145,6 +214,9 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
             item, "error", f"{type(exc).__name__}: {exc}", "error", ctx.clock() - start
         )
         record["traceback"] = tail
+        record.update(_usage_delta(usage_before, dict(ctx.ledger.stages())))
+        record["llm_identity"] = identity
+        record["problem_hash"] = digest
         return record
     v_start = ctx.clock()
     report = validate(task, result.plan) if result.plan is not None else None
@@ -160,10 +232,18 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         stage, reason = "validation", report.describe() if report else "no plan"
     stats = dict(result.stats)
     fallback = details.get("fallback")
+    solved_by = details.get("solved_by")
+    model_plans = resolved.plans_with_model
+    pure = bool(success and result.by_model) if model_plans else None
     record = {
         **_base(item),
+        "llm_identity": identity,
+        "method_params": dict(resolved.params),
+        "plans_with_model": model_plans,
+        "problem_hash": digest,
         "success": success,
-        "pure_success": bool(success and details.get("pure_success", not fallback)),
+        "pure_success": pure,
+        "assisted_success": bool(success and not pure) if model_plans else None,
         "status": result.status.value,
         "failure_stage": None if success else stage,
         "failure_reason": None if success else str(reason),
@@ -176,7 +256,11 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         "time_stages": {name: stats.get(key) for key, name in _STAGE_STATS.items()},
         "time_validation_s": v_time,
         "planner_wall_s": result.wall_time_s,
-        **{k: stats.get(k) for k in _COUNT_STATS},
+        "subgoals": stats.get("subgoals"),
+        "solved_by": {k: int(solved_by.get(k, 0)) for k in _SOLVED_BY}
+        if isinstance(solved_by, dict)
+        else None,
+        **_usage_delta(usage_before, dict(ctx.ledger.stages())),
         "fallback": fallback,
         "plan": [str(s) for s in result.plan] if result.plan is not None else None,
     }

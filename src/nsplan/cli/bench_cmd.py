@@ -9,7 +9,10 @@ from typing import TYPE_CHECKING, TextIO
 from nsplan.cli.exit_codes import ExitCode
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from nsplan.bench import BenchConfig, Executor, SweepSummary
+    from nsplan.bench.problems import DistinctCount
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -72,6 +75,7 @@ def register_report(subparsers: argparse._SubParsersAction) -> None:  # type: ig
 def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run the sweep; exit 0 when every item has a record (successes or not)."""
     from nsplan.bench import BenchConfig, DaskExecutor, LocalExecutor, check_methods, run_sweep
+    from nsplan.bench.problems import distinct_problems
     from nsplan.bench.records import RESULTS_FILE, read_records
     from nsplan.bench.report import write_report
 
@@ -96,13 +100,22 @@ def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         f"{config.problems} problems per size) -> {args.out}",
         file=out,
     )
+    distinct = distinct_problems(config)
+    for count in distinct:
+        if count.distinct < count.asked:
+            print(f"note: {count.describe()} (compared by content)", file=out)
     if args.no_progress:
-        summary = run_sweep(config, args.out, executor)
+        summary = run_sweep(config, args.out, executor, distinct=distinct)
     else:
-        summary = _with_progress(config, args.out, executor, err)
+        summary = _with_progress(config, args.out, executor, err, distinct)
+    pure = (
+        f"; model-planned runs: {summary.pure_succeeded}/{summary.model_runs} pure successes"
+        if summary.model_runs
+        else ""
+    )
     print(
         f"done: {summary.ran} run now, {summary.skipped} already recorded, "
-        f"{summary.succeeded}/{summary.total} succeeded",
+        f"{summary.succeeded}/{summary.total} succeeded{pure}",
         file=out,
     )
     if summary.repaired_torn_line:
@@ -114,7 +127,11 @@ def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 
 def _with_progress(
-    config: BenchConfig, run_dir: Path, executor: Executor, err: TextIO
+    config: BenchConfig,
+    run_dir: Path,
+    executor: Executor,
+    err: TextIO,
+    distinct: Sequence[DistinctCount],
 ) -> SweepSummary:
     from rich.console import Console
     from rich.progress import (
@@ -152,7 +169,7 @@ def _with_progress(
             if ran == 0:
                 bar.reset(task, total=p.total, completed=p.done, ok=ok)
 
-        return run_sweep(config, run_dir, executor, update)
+        return run_sweep(config, run_dir, executor, update, distinct)
 
 
 def run_report(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:

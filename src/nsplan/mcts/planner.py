@@ -11,10 +11,11 @@ the sampled tree found the plan, and ``stats["fallback_used"]`` is 1 when the fa
 Every returned plan is re-validated against the task (``nsplan.model.validate``) before it is
 reported as solved, so a bug in the tree can never turn into a reported success.
 
-Temperature: the paper ran GPT-4o at temperature 0.0. With a deterministic model all
-``ns`` samples are identical and the tree is a single path, so the default here is 0.7;
-``temperature=0.0`` reproduces the paper's setting (the embedded backend then draws one
-greedy sample and reuses it for every index).
+Defaults are the paper's: temperature 0.0 (it ran GPT-4o at 0.0), one round of ``ns``
+samples, no fallback. With a deterministic backend all ``ns`` samples are then identical and
+the tree is a single path (the embedded backend draws one greedy sample and reuses it for
+every index); ``temperature=0.7`` and ``resample_rounds=1`` are nsplan's variations, named
+as such wherever they are used (method parameters, record labels).
 """
 
 from __future__ import annotations
@@ -48,8 +49,8 @@ from nsplan.planners import Budget, Planner, PlanResult, Status
 
 __all__ = ["CONSTRAIN_MODES", "DEFAULT_TEMPERATURE", "SAMPLING_STAGE", "MCTSPlanner"]
 
-#: Sampling temperature by default: above 0 so that the ``ns`` samples differ.
-DEFAULT_TEMPERATURE = 0.7
+#: Sampling temperature by default: the paper's 0.0.
+DEFAULT_TEMPERATURE = 0.0
 #: What ``constrain`` may be: the plan grammar, the plan grammar whose first line must be
 #: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), or none.
 CONSTRAIN_MODES = ("grammar", "grammar-first", "none")
@@ -111,7 +112,7 @@ class MCTSPlanner:
         iterations: int = 1000,
         temperature: float = DEFAULT_TEMPERATURE,
         constrain: str = "grammar",
-        resample_rounds: int = 1,
+        resample_rounds: int = 0,
         tell_inapplicable: bool = True,
         fallback: Planner | None = None,
         seed: int = 0,
@@ -179,7 +180,14 @@ class MCTSPlanner:
                 "tree_dot": None,
             }
             return self._result(
-                task, start, Status.SOLVED_OPTIMAL, Plan(), zero, holds, "the subgoal holds already"
+                task,
+                start,
+                Status.SOLVED_OPTIMAL,
+                Plan(),
+                zero,
+                holds,
+                "the subgoal holds already",
+                by_model=True,
             )
         if not task.ground_all():  # nothing is reachable even in the delete relaxation
             zero = dict.fromkeys(_STAT_KEYS, 0)
@@ -297,7 +305,14 @@ class MCTSPlanner:
                 return self._result(task, start, Status.ERROR, None, stats, details, msg)
             details["pure_success"] = True
             return self._result(
-                task, start, Status.SOLVED_SATISFICING, plan, stats, details, "MCTS found a plan"
+                task,
+                start,
+                Status.SOLVED_SATISFICING,
+                plan,
+                stats,
+                details,
+                "MCTS found a plan",
+                by_model=True,
             )
         why = error or (
             f"no plan in the sampled tree after {len(rounds)} round(s)"
@@ -360,8 +375,11 @@ class MCTSPlanner:
         stats: dict[str, int | float],
         details: dict[str, Any],
         message: str,
+        *,
+        by_model: bool = False,
     ) -> PlanResult:
         return PlanResult(
+            by_model=by_model,
             status=status,
             plan=plan,
             cost=float(validate(task, plan).cost) if plan is not None else None,

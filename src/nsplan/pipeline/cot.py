@@ -309,6 +309,7 @@ class CoTPlanner:
         return PlanResult(
             status=status,
             plan=plan,
+            by_model=plan is not None,  # the model wrote every action; nothing else plans
             cost=float(len(plan)) if plan is not None else None,
             wall_time_s=wall,
             stats=stats,

@@ -12,11 +12,24 @@ and a builder; no import-by-string. Every method is a ``Planner``, and all but `
   sub-problems the probe cannot solve when a model is given (``mcts=true``).
 - ``cot``: the chain-of-thought baseline (``nsplan.pipeline.cot``).
 - ``mcts`` / ``mcts-nodecomp``: the MCTS LLM planner per subgoal / on the whole problem.
+
+Defaults and the paper. ``mcts`` and ``mcts-nodecomp`` default to the paper's configuration
+(sec. IV-B, V-A): no symbolic fallback, one round of ``ns`` samples (no re-sampling),
+temperature 0.0, no re-split of a failed subgoal, the joined plan kept as it is. nsplan's
+improvements are parameters that a label then names: ``fallback=symbolic``,
+``resample-rounds=1``, ``temperature=0.7``, ``max-depth=2``, ``eliminate=true``. The one
+default that differs from the paper for every model method is ``grammar``/``constrain``
+(constrained decoding; the paper's GPT-4o had none): ``grammar=false``/``constrain=none``
+turns it off. ``symbolic`` defaults to nsplan's own subgoal planner (``planner=auto``: an
+in-process search, then Fast Downward) with re-split (``max-depth=2``) and redundant-step
+elimination; ``PAPER_SYMBOLIC`` is the paper's reading (Fast Downward per subgoal, nothing
+else), the spec ``--preset paper`` uses. docs/bench.md lists every difference.
 """
 
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -34,7 +47,14 @@ if TYPE_CHECKING:
     from nsplan.model import Task
     from nsplan.planners import Planner
 
-__all__ = ["METHODS", "make_method", "parse_method_spec"]
+__all__ = [
+    "METHODS",
+    "PAPER_SYMBOLIC",
+    "ResolvedMethod",
+    "make_method",
+    "parse_method_spec",
+    "resolve_method",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,32 +62,80 @@ class _Param:
     kind: type
     default: Any
     choices: tuple[str, ...] = ()
+    #: Inclusive bounds of a number (None: unbounded); NaN and infinities are refused.
+    low: float | None = None
+    high: float | None = None
 
 
 _DECOMP = _Param(str, "llm", ("llm", "agenda", "none"))
-_COMMON: dict[str, _Param] = {
-    "max_depth": _Param(int, 2),
-    "subgoal_time": _Param(float, None),
-    "merge": _Param(int, 0),
-    "grammar": _Param(bool, True),
-    "val": _Param(str, None),
-    "eliminate": _Param(bool, True),
-}
+
+
+def _common(*, max_depth: int, eliminate: bool) -> dict[str, _Param]:
+    return {
+        "max_depth": _Param(int, max_depth, low=0, high=20),
+        "subgoal_time": _Param(float, None, low=1e-3, high=1e9),
+        "merge": _Param(int, 0, low=0, high=1_000_000),
+        "grammar": _Param(bool, True),
+        "val": _Param(str, None),
+        "eliminate": _Param(bool, eliminate),
+    }
+
+
+#: nsplan's own pipeline defaults (symbolic, auto): re-split a failed subgoal, drop
+#: redundant steps of the joined plan.
+_COMMON = _common(max_depth=2, eliminate=True)
+#: The paper's MCTS LLM planner: no re-split, the joined plan as the sub-plans made it.
+_COMMON_PAPER = _common(max_depth=0, eliminate=False)
 _MCTS: dict[str, _Param] = {
-    "ns": _Param(int, 5),
-    "iterations": _Param(int, 1000),
-    "temperature": _Param(float, None),
-    "constrain": _Param(str, "grammar", ("grammar", "none")),
-    "resample_rounds": _Param(int, 1),
-    "fallback": _Param(str, "symbolic", ("symbolic", "none")),
+    "ns": _Param(int, 5, low=1, high=1000),
+    "iterations": _Param(int, 1000, low=1, high=100_000_000),
+    "temperature": _Param(float, 0.0, low=0.0, high=10.0),
+    "constrain": _Param(str, "grammar", ("grammar", "grammar-first", "none")),
+    "resample_rounds": _Param(int, 0, low=0, high=100),
+    "fallback": _Param(str, "none", ("symbolic", "none")),
     "tree_dir": _Param(str, None),
 }
+
+#: The paper's Symbolic LLM planner: the model decomposes, Fast Downward (lama-first, a
+#: complete satisficing configuration: the paper names none for its subgoal planner, and
+#: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else.
+PAPER_SYMBOLIC = "symbolic:eliminate=false,max-depth=0,planner=fd"
 
 
 @dataclass(frozen=True, slots=True)
 class _Method:
     params: Mapping[str, _Param]
     build: Callable[[dict[str, Any], LanguageModel | None, int, UsageLedger | None], Planner]
+    #: Whether the method asks a language model, given its resolved parameters.
+    uses_model: Callable[[Mapping[str, Any]], bool]
+    #: Whether the method's actions are meant to come from the model (CoT, MCTS): its
+    #: success is then split into pure (the model's actions alone) and assisted.
+    plans_with_model: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class ResolvedMethod:
+    """A method spec resolved once against the registry: every parameter with its value.
+
+    ``params`` holds every parameter of the method (given or default), so a record says
+    exactly what ran; ``given`` holds only those the spec or the overrides named.
+    """
+
+    name: str
+    params: Mapping[str, Any]
+    given: Mapping[str, Any]
+    uses_model: bool
+    plans_with_model: bool
+
+    def to_record(self) -> dict[str, Any]:
+        """Return a JSON-able form (parameters sorted by name)."""
+        return {
+            "name": self.name,
+            "params": {k: self.params[k] for k in sorted(self.params)},
+            "given": {k: self.given[k] for k in sorted(self.given)},
+            "uses_model": self.uses_model,
+            "plans_with_model": self.plans_with_model,
+        }
 
 
 def _need_model(model: LanguageModel | None, what: str) -> LanguageModel:
@@ -234,26 +302,34 @@ class _PerDomainMCTS:
                 "seed": self._seed,
                 "tree_dir": Path(p["tree_dir"]) if p["tree_dir"] else None,
                 "ledger": self._ledger,
+                "temperature": p["temperature"],
             }
-            if p["temperature"] is not None:
-                kwargs["temperature"] = p["temperature"]
             planner = self._mod.MCTSPlanner(self._model, **kwargs)
             self._by_domain[task.domain_pddl] = planner
         result: PlanResult = planner.solve(task, budget)
         return result
 
 
+def _decomposer_uses_model(p: Mapping[str, Any]) -> bool:
+    return bool(p["decomposer"] == "llm")
+
+
 METHODS: dict[str, _Method] = {
-    "fd": _Method({"alias": _Param(str, "seq-opt-fdss-1"), "val": _Param(str, None)}, _build_fd),
+    "fd": _Method(
+        {"alias": _Param(str, "seq-opt-fdss-1"), "val": _Param(str, None)},
+        _build_fd,
+        uses_model=lambda p: False,
+    ),
     "symbolic": _Method(
         {
             "decomposer": _DECOMP,
             "planner": _Param(str, "auto", ("auto", "search", "fd")),
-            "improve": _Param(int, 0),
+            "improve": _Param(int, 0, low=0, high=1_000_000),
             "alias": _Param(str, "lama-first"),
             **_COMMON,
         },
         _build_symbolic,
+        uses_model=_decomposer_uses_model,
     ),
     "auto": _Method(
         {
@@ -264,10 +340,26 @@ METHODS: dict[str, _Method] = {
             **_MCTS,
         },
         _build_auto,
+        uses_model=lambda p: bool(p["decomposer"] == "llm" or p["mcts"]),
     ),
-    "cot": _Method({"grammar": _Param(bool, True)}, _build_cot),
-    "mcts": _Method({"decomposer": _DECOMP, **_COMMON, **_MCTS}, _build_mcts),
-    "mcts-nodecomp": _Method({**_COMMON, **_MCTS}, _build_mcts_nodecomp),
+    "cot": _Method(
+        {"grammar": _Param(bool, True)},
+        _build_cot,
+        uses_model=lambda p: True,
+        plans_with_model=True,
+    ),
+    "mcts": _Method(
+        {"decomposer": _DECOMP, **_COMMON_PAPER, **_MCTS},
+        _build_mcts,
+        uses_model=lambda p: True,
+        plans_with_model=True,
+    ),
+    "mcts-nodecomp": _Method(
+        {**_COMMON_PAPER, **_MCTS},
+        _build_mcts_nodecomp,
+        uses_model=lambda p: True,
+        plans_with_model=True,
+    ),
 }
 
 
@@ -291,30 +383,42 @@ def _coerce(method: str, key: str, param: _Param, value: Any) -> Any:
             if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
                 raise ValueError(value)
             out: Any = value.lower() in ("true", "1", "yes")
+        elif param.kind is int and isinstance(value, float):
+            if not value.is_integer():
+                raise ValueError(value)
+            out = int(value)
         else:
             out = param.kind(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(
-            f"method {method}: {key}={value!r} is not a valid {param.kind.__name__}"
+            f"method {method}: {key.replace('_', '-')}={value!r} is not a valid "
+            f"{param.kind.__name__}"
         ) from None
     if param.choices and out not in param.choices:
-        raise ConfigError(f"method {method}: {key} must be one of {', '.join(param.choices)}")
+        raise ConfigError(
+            f"method {method}: {key.replace('_', '-')} must be one of "
+            f"{', '.join(param.choices)}, not {value!r}"
+        )
+    if param.kind in (int, float) and not isinstance(out, bool):
+        low, high = param.low, param.high
+        if (
+            not math.isfinite(out)
+            or (low is not None and out < low)
+            or (high is not None and out > high)
+        ):
+            bounds = f"{low:g}..{high:g}" if low is not None and high is not None else "range"
+            raise ConfigError(
+                f"method {method}: {key.replace('_', '-')}={value!r} is out of range ({bounds})"
+            )
     return out
 
 
-def make_method(
-    spec: str,
-    *,
-    model: LanguageModel | None = None,
-    seed: int = 0,
-    ledger: UsageLedger | None = None,
-    **overrides: Any,
-) -> Planner:
-    """Build the method ``spec`` names (``"symbolic:decomposer=agenda"``) as a ``Planner``.
+def resolve_method(spec: str, **overrides: Any) -> ResolvedMethod:
+    """Resolve ``spec`` (``"mcts:ns=3"``) against the registry: names, types and ranges.
 
     ``overrides`` set parameters too (None values are ignored, so CLI flags that were not
-    given change nothing). Unknown names or parameters raise ``ConfigError`` listing the
-    valid ones.
+    given change nothing). Unknown names, parameters or bad values raise ``ConfigError``
+    before anything runs.
     """
     name, raw = parse_method_spec(spec)
     method = METHODS.get(name)
@@ -324,12 +428,34 @@ def make_method(
     given.update({k: v for k, v in overrides.items() if v is not None})
     unknown = sorted(set(given) - set(method.params))
     if unknown:
-        raise ConfigError(
-            f"method {name}: unknown parameter(s) {', '.join(unknown)}; "
-            f"valid: {', '.join(sorted(method.params))}"
-        )
-    params = {
-        key: _coerce(name, key, p, given[key]) if key in given else p.default
-        for key, p in method.params.items()
-    }
-    return method.build(params, model, seed, ledger)
+        names = ", ".join(k.replace("_", "-") for k in unknown)
+        valid = ", ".join(sorted(k.replace("_", "-") for k in method.params))
+        raise ConfigError(f"method {name}: unknown parameter(s) {names}; valid: {valid}")
+    coerced = {key: _coerce(name, key, method.params[key], v) for key, v in given.items()}
+    params = {key: coerced.get(key, p.default) for key, p in method.params.items()}
+    return ResolvedMethod(
+        name=name,
+        params=params,
+        given=coerced,
+        uses_model=method.uses_model(params),
+        plans_with_model=method.plans_with_model,
+    )
+
+
+def make_method(
+    spec: str | ResolvedMethod,
+    *,
+    model: LanguageModel | None = None,
+    seed: int = 0,
+    ledger: UsageLedger | None = None,
+    **overrides: Any,
+) -> Planner:
+    """Build the method ``spec`` names (``"symbolic:decomposer=agenda"``) as a ``Planner``.
+
+    ``spec`` may be a string (resolved here with ``overrides``, see ``resolve_method``) or
+    an already resolved method. ``ledger`` books every model call of the method.
+    """
+    resolved = spec if isinstance(spec, ResolvedMethod) else resolve_method(spec, **overrides)
+    if isinstance(spec, ResolvedMethod) and overrides:
+        raise ConfigError("overrides apply to a spec string, not to a resolved method")
+    return METHODS[resolved.name].build(dict(resolved.params), model, seed, ledger)

@@ -45,6 +45,8 @@ STATS_KEYS = (
     "prompt_tokens",
     "completion_tokens",
     "llm_time_s",
+    "model_subgoals",
+    "symbolic_subgoals",
     "fallback_subgoals",
     "redecompositions",
 )
@@ -69,6 +71,9 @@ class _Run:
     time_decomposition: float = 0.0
     time_planning: float = 0.0
     fallback_subgoals: int = 0
+    #: Sub-plans made by the subgoal planner itself, by who made their actions.
+    model_subgoals: int = 0
+    symbolic_subgoals: int = 0
     redecompositions: int = 0
     backtracks: int = 0
     fallbacks: list[str] = field(default_factory=list)
@@ -173,6 +178,21 @@ class NeuroSymbolicPlanner:
             "fallback": "; ".join(run.fallbacks) if run.fallbacks else None,
         }
         wall = self._clock() - start
+        # The paper's pure success: every sub-plan's actions came from the model, none from a
+        # symbolic planner, no failed subgoal re-split or handed to a fallback.
+        by_model = (
+            valid
+            and run.model_subgoals > 0
+            and run.symbolic_subgoals == 0
+            and run.fallback_subgoals == 0
+            and run.redecompositions == 0
+        )
+        details["solved_by"] = {
+            "model": run.model_subgoals,
+            "symbolic": run.symbolic_subgoals,
+            "fallback": run.fallback_subgoals,
+            "resplit": run.redecompositions,
+        }
         if valid:
             # One sub-problem that is the whole task, solved optimally and kept as it was
             # (Fast Downward alone with an optimal alias): the plan is optimal, say so.
@@ -186,6 +206,7 @@ class NeuroSymbolicPlanner:
             return PlanResult(
                 Status.SOLVED_OPTIMAL if optimal else Status.SOLVED_SATISFICING,
                 plan=plan,
+                by_model=by_model,
                 cost=float(verdict["nsplan"]["cost"]) if verdict else None,
                 wall_time_s=wall,
                 planner_time_s=wall,
@@ -370,9 +391,11 @@ class NeuroSymbolicPlanner:
             time_s=round(self._clock() - t0, 6),
             message=result.message,
         )
+        fell_back = planner is self._fallback
         if result.details:
             rec["details"] = _jsonable(dict(result.details))
             if result.details.get("fallback"):
+                fell_back = True
                 run.fallback_subgoals += 1
                 run.fallbacks.append(f"subgoal {rec.get('id')}: {result.details['fallback']}")
         if result.plan is None:
@@ -385,6 +408,12 @@ class NeuroSymbolicPlanner:
             rec["message"] = f"the sub-plan does not reach the subgoal: {report.describe()}"
             return None
         rec["action"] = "planned"
+        rec["solved_by"] = "fallback" if fell_back else "model" if result.by_model else "symbolic"
+        if not fell_back:
+            if result.by_model:
+                run.model_subgoals += 1
+            else:
+                run.symbolic_subgoals += 1
         run.plans.append(result.plan)
         run.statuses.append(result.status)
         return report.final_state
@@ -413,6 +442,8 @@ class NeuroSymbolicPlanner:
             "prompt_tokens": prompt,
             "completion_tokens": completion,
             "llm_time_s": llm_time,
+            "model_subgoals": run.model_subgoals,
+            "symbolic_subgoals": run.symbolic_subgoals,
             "fallback_subgoals": run.fallback_subgoals,
             "redecompositions": run.redecompositions,
             "backtracks": run.backtracks,

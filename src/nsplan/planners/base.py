@@ -115,12 +115,17 @@ class PlanResult:
     stderr_tail: str = ""
     exit_code: int | None = None
     details: Mapping[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    #: True when every action of ``plan`` came from a language model (MCTS on the sampled
+    #: tree, the CoT planner), not from a symbolic planner: the paper's "pure" success.
+    by_model: bool = field(default=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.status.solved and self.plan is None:
             raise ValueError(f"a {self.status.value} result needs a plan")
         if not self.status.solved and self.plan is not None:
             raise ValueError(f"a {self.status.value} result cannot carry a plan")
+        if self.by_model and self.plan is None:
+            raise ValueError("a result without a plan cannot be by the model")
         object.__setattr__(self, "stats", MappingProxyType(dict(self.stats)))
         object.__setattr__(self, "details", MappingProxyType(dict(self.details)))
 
@@ -145,6 +150,7 @@ class PlanResult:
             "stderr_tail": self.stderr_tail,
             "exit_code": self.exit_code,
             "details": dict(self.details),
+            "by_model": self.by_model,
         }
 
 

@@ -1,0 +1,152 @@
+"""The sweep measures what the paper measured: pure success of the model, the model that ran.
+
+A scripted model (a real OpenAI-compatible server on 127.0.0.1 that answers every request
+with ``(fly-to-the-moon now)``) runs through ``nsplan bench`` and ``nsplan report``: the
+model methods must show no pure success, in the records, the table and the figure's data,
+while the Symbolic LLM planner (Fast Downward per subgoal) still finds valid plans.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from llm.llm_stub import Behaviour, StubServer
+from nsplan.bench import BenchConfig, aggregate, read_records
+from nsplan.cli import main
+
+GARBAGE = "(fly-to-the-moon now)"
+METHODS = "mcts:ns=2,mcts-nodecomp:ns=2,cot,symbolic:planner=fd,mcts:fallback=symbolic,ns=2"
+
+
+@pytest.fixture(scope="module")
+def garbage_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """One bench run of every model method with the scripted model named by $NSPLAN_LLM."""
+    run_dir = tmp_path_factory.mktemp("honest") / "run"
+    with StubServer(Behaviour(reply=GARBAGE)) as server, pytest.MonkeyPatch.context() as mp:
+        spec = f"openai:stub-model?base_url={server.url}&retries=0"
+        mp.setenv("NSPLAN_LLM", spec)  # no --llm: the records must still name this model
+        mp.setenv("OPENAI_API_KEY", "test-key")
+        code = main(
+            [
+                "bench",
+                "--domains",
+                "gripper-new",
+                "--n",
+                "2",
+                "--problems",
+                "1",
+                "--methods",
+                METHODS,
+                "--time-limit",
+                "60",
+                "--cache-mode",
+                "off",
+                "--out",
+                str(run_dir),
+                "--no-progress",
+                "--report",
+            ]
+        )
+        assert code == 0
+        assert server.seen.generation_bodies(), "the scripted model was never asked"
+    return run_dir, spec
+
+
+def _records(run: tuple[Path, str]) -> dict[str, dict[str, object]]:
+    return {str(r["method"]): r for r in read_records(run[0] / "results.jsonl")}
+
+
+@pytest.mark.slow
+def test_garbage_model_has_no_pure_success_in_records(garbage_run: tuple[Path, str]) -> None:
+    """mcts, mcts-nodecomp and cot fail purely; the fallback variant is assisted, not pure;
+    symbolic with Fast Downward per subgoal still validates (its decomposition falls back
+    to the undivided goal)."""
+    records = _records(garbage_run)
+    for label in ("mcts:ns=2", "mcts-nodecomp:ns=2", "cot"):
+        r = records[label]
+        assert r["plans_with_model"] is True
+        assert r["pure_success"] is False and r["success"] is False, r
+    assisted = records["mcts:fallback=symbolic,ns=2"]
+    assert assisted["success"] is True and assisted["pure_success"] is False
+    assert assisted["assisted_success"] is True
+    solved_by = assisted["solved_by"]
+    assert isinstance(solved_by, dict) and solved_by["model"] == 0 and solved_by["fallback"] >= 1
+    symbolic = records["symbolic:planner=fd"]
+    assert symbolic["success"] is True and symbolic["plans_with_model"] is False
+    assert symbolic["pure_success"] is None  # not a model planner: no pure/assisted split
+
+
+@pytest.mark.slow
+def test_paper_defaults_are_recorded_in_full(garbage_run: tuple[Path, str]) -> None:
+    """Every record carries every resolved parameter: plain ``mcts`` is the paper's."""
+    params = _records(garbage_run)["mcts:ns=2"]["method_params"]
+    assert isinstance(params, dict)
+    assert params["fallback"] == "none" and params["resample_rounds"] == 0
+    assert params["temperature"] == 0.0 and params["max_depth"] == 0
+    assert params["ns"] == 2 and params["eliminate"] is False
+
+
+@pytest.mark.slow
+def test_records_name_the_model_and_count_every_call(garbage_run: tuple[Path, str]) -> None:
+    """Without --llm, $NSPLAN_LLM is the model that ran, and every call is counted: the
+    LLM decomposer's through the harness too (it used to record 0 calls)."""
+    run_dir, spec = garbage_run
+    records = _records(garbage_run)
+    for label, r in records.items():
+        assert r["llm"] == spec, label
+        assert r["llm_adapter"] is None
+        identity = r["llm_identity"]
+        assert isinstance(identity, dict) and identity["backend"] == "openai"
+    symbolic = records["symbolic:planner=fd"]
+    stages = symbolic["llm_stages"]
+    assert isinstance(stages, dict) and list(stages) == ["decomposition"]
+    # The decomposer asked, and re-asked once after the garbage answer.
+    assert symbolic["llm_calls"] == stages["decomposition"]["calls"] == 2
+    for label in ("mcts:ns=2", "mcts-nodecomp:ns=2", "cot"):
+        r = records[label]
+        assert isinstance(r["llm_calls"], int) and r["llm_calls"] >= 1, label
+        assert isinstance(r["prompt_tokens"], int) and r["prompt_tokens"] >= 7 * r["llm_calls"]
+        assert isinstance(r["completion_tokens"], int) and r["completion_tokens"] > 0
+
+
+@pytest.mark.slow
+def test_report_table_and_figure_data_show_pure_success(garbage_run: tuple[Path, str]) -> None:
+    """The table's pure column is 0 % for the model methods; the figure draws pure success."""
+    run_dir, _ = garbage_run
+    rows = {
+        row["method"]: row
+        for row in csv.DictReader((run_dir / "report" / "table.csv").open(encoding="utf-8"))
+    }
+    for label in ("mcts:ns=2", "mcts-nodecomp:ns=2", "cot", "mcts:fallback=symbolic,ns=2"):
+        assert rows[label]["pure_success_rate"] == "0.0", rows[label]
+    assert rows["mcts:fallback=symbolic,ns=2"]["success_rate"] == "1.0"
+    assert rows["symbolic:planner=fd"]["success_rate"] == "1.0"
+    cells = {c.method: c for c in aggregate(read_records(run_dir / "results.jsonl"))}
+    assert cells["mcts:fallback=symbolic,ns=2"].headline_rate == 0.0  # what the figure draws
+    assert cells["symbolic:planner=fd"].headline_rate == 1.0
+    table = (run_dir / "report" / "table.md").read_text(encoding="utf-8")
+    assert "| mcts:fallback=symbolic,ns=2 | 1 | 1 | 100% (1/1) | 0% (0/1) | 100% (1/1) |" in table
+    assert (run_dir / "report" / "figure.png").stat().st_size > 0
+
+
+def test_model_spec_is_resolved_in_the_parent(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No --llm and no $NSPLAN_LLM: model items name ``embedded`` and the shipped adapter;
+    an item whose method asks no model names none."""
+    monkeypatch.delenv("NSPLAN_LLM", raising=False)
+    config = BenchConfig.build(
+        domains="gripper-new", ns="2", problems=1, methods="fd,mcts,symbolic:decomposer=agenda"
+    )
+    items = {i.method.label: i for i in config.items()}
+    assert items["mcts"].llm == "embedded"
+    adapter = items["mcts"].llm_adapter
+    assert adapter is not None and adapter.startswith("plan-v1@")
+    assert items["fd"].llm is None and items["fd"].llm_adapter is None
+    assert items["symbolic:decomposer=agenda"].llm is None
+    monkeypatch.setenv("NSPLAN_LLM", "embedded?adapter=none")
+    again = BenchConfig.build(domains="gripper-new", ns="2", problems=1, methods="mcts")
+    assert again.items()[0].llm == "embedded?adapter=none"
+    assert again.items()[0].llm_adapter is None
+    assert again.config_hash != config.config_hash
