@@ -277,7 +277,7 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
         sizes = sorted({c.n for c in cells if c.domain == domain})
         # Lines at the same value stay apart: each method is shifted a little along x and
         # has its own marker.
-        width = 0.3 if len(sizes) < 2 else 0.3 * min(b - a for a, b in zip(sizes, sizes[1:]))
+        width = 0.5 if len(sizes) < 2 else 0.3 * min(b - a for a, b in zip(sizes, sizes[1:]))
         for k, method in enumerate(methods):
             cs = sorted(
                 (c for c in cells if c.domain == domain and c.method == method), key=lambda c: c.n
@@ -317,33 +317,43 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
         bottom.set_ylabel("planning time (s), median")
         bottom.set_xlabel("n")
         bottom.set_xticks(sizes)
+        if len(sizes) == 1:
+            bottom.set_xlim(sizes[0] - 0.6, sizes[0] + 0.6)
         top.grid(alpha=0.3)
         bottom.grid(alpha=0.3, which="both")
     handles: dict[str, Any] = {}
     for ax in axes[0]:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
-    fig.legend(
+    fig.tight_layout()
+    legend = fig.legend(
         list(handles.values()),
         list(handles),
-        loc="lower center",
-        ncol=min(len(handles), 3),
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=max(1, min(len(handles), 3 if len(domains) > 1 else 1)),
         frameon=False,
         fontsize="small",
+        title="success: validated plans; (pure): every action from the model\n"
+        "time: median of the runs that finished before their limit (timeouts: see the table)",
+        title_fontsize="x-small",
     )
-    rows = (len(handles) + 2) // 3
-    fig.text(
-        0.5,
-        0.005 + 0.028 * rows + 0.01,
-        "success: validated plans; (pure): every action from the model. "
-        "time: runs that finished before their limit (timeouts are in the table).",
-        ha="center",
-        fontsize="x-small",
-    )
-    fig.tight_layout(rect=(0, 0.04 + 0.03 * rows, 1, 1))
+    extra = [legend]
     paths = [out / "figure.png", out / "figure.svg"]
-    fig.savefig(paths[0], dpi=110, metadata={"Software": None})
-    fig.savefig(paths[1], metadata={"Date": None, "Creator": None})
+    # "tight" grows the canvas to hold the legend below the panels, whatever its size.
+    fig.savefig(
+        paths[0],
+        dpi=110,
+        metadata={"Software": None},
+        bbox_inches="tight",
+        bbox_extra_artists=extra,
+    )
+    fig.savefig(
+        paths[1],
+        metadata={"Date": None, "Creator": None},
+        bbox_inches="tight",
+        bbox_extra_artists=extra,
+    )
     plt.close(fig)
     return paths
 
