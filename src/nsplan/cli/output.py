@@ -1,4 +1,4 @@
-"""Printing shared by the commands: PDDL warnings and the ``--json`` error object.
+"""Printing shared by the commands: PDDL warnings, the ``--json`` error object, model progress.
 
 Only ``nsplan.cli`` prints (STYLE 6); these helpers keep the wording and the JSON shape the
 same in every command.
@@ -7,7 +7,22 @@ same in every command.
 from __future__ import annotations
 
 import json
-from typing import Any, TextIO
+import threading
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:
+    from nsplan.llm import Progress
+
+#: What a terminal line calls each ledger stage while its model call runs.
+STAGE_LABELS = {
+    "formulation": "formulating the problem",
+    "formulation-scene": "describing the scene",
+    "decomposition": "decomposing the goal",
+    "mcts-sampling": "sampling plans",
+    "cot": "writing a plan",
+}
 
 
 def print_warnings(loaded: object, err: TextIO) -> tuple[str, ...]:
@@ -39,3 +54,87 @@ def print_json_error(record: dict[str, Any], exit_code: int, out: TextIO) -> Non
 def usage_error_record(message: str) -> dict[str, Any]:
     """Describe a command-line usage error in the shape of ``NsplanError.to_record()``."""
     return {"type": "UsageError", "message": message, "file": None, "line": None, "column": None}
+
+
+def is_terminal(stream: TextIO) -> bool:
+    """Return True when ``stream`` is an interactive terminal (never for files and pipes)."""
+    isatty = getattr(stream, "isatty", None)
+    try:
+        return bool(isatty()) if callable(isatty) else False
+    except (OSError, ValueError):  # a closed stream
+        return False
+
+
+class ModelProgress:
+    """Draw one terminal line for the model call under way ("... 312 tokens, 41 s").
+
+    Pass the object as a request's progress callback. The callback only stores the latest
+    Progress (it runs once per token, inside the model's loop); rich's Live redraws the line
+    on its own thread four times a second, so the seconds go on ticking while the model reads
+    a long prompt. Draw it only on a terminal (``is_terminal``): logs and ``--json`` output
+    get no control codes.
+    """
+
+    def __init__(
+        self, err: TextIO, *, clock: Callable[[], float] = time.monotonic, refresh_hz: float = 4
+    ) -> None:
+        self._err = err
+        self._clock = clock
+        self._refresh_hz = refresh_hz
+        self._lock = threading.Lock()
+        self._latest: Progress | None = None
+        self._label = ""
+        self._since = clock()
+        self._live: Any = None
+
+    def __call__(self, progress: Progress) -> None:
+        """Keep the latest report; the stage's clock restarts when the stage changes."""
+        with self._lock:
+            if self._latest is None or progress.stage != self._latest.stage:
+                self._since = self._clock()
+            self._latest = progress
+
+    def line(self) -> str:
+        """Return the text of the line as it stands now."""
+        with self._lock:
+            latest, label, since = self._latest, self._label, self._since
+        if latest is not None and latest.stage:
+            label = STAGE_LABELS.get(latest.stage, latest.stage)
+        seconds = self._clock() - since
+        if latest is None:
+            return f"nsplan plan: {label} ... {seconds:.0f} s"
+        if latest.tokens == 0 and latest.prompt_total:
+            done = f"reading prompt {latest.prompt_done}/{latest.prompt_total}"
+        else:
+            done = f"{latest.tokens} tokens"
+            if latest.samples > 1:
+                done += f", {latest.samples_done}/{latest.samples} samples"
+        return f"nsplan plan: {label} ... {done}, {seconds:.0f} s"
+
+    def start(self, label: str) -> None:
+        """Start drawing the line for a phase called ``label`` (until ``stop``)."""
+        from rich.console import Console
+        from rich.live import Live
+        from rich.text import Text
+
+        self.stop()
+        with self._lock:
+            self._label = label
+            self._latest = None
+            self._since = self._clock()
+        console = Console(file=self._err, highlight=False)
+        self._live = Live(
+            get_renderable=lambda: Text(self.line(), no_wrap=True, overflow="ellipsis"),
+            console=console,
+            refresh_per_second=self._refresh_hz,
+            transient=False,
+            redirect_stdout=False,
+            redirect_stderr=False,
+        )
+        self._live.start()
+
+    def stop(self) -> None:
+        """Stop drawing; the last state of the line stays on the terminal."""
+        if self._live is not None:
+            self._live.stop()
+            self._live = None

@@ -10,12 +10,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
+from nsplan.cli.output import ModelProgress, is_terminal
 from nsplan.errors import ConfigError
 from nsplan.model import Plan, Task, format_plan, write_plan
 from nsplan.planners import Budget, PlanResult
+
+if TYPE_CHECKING:
+    from nsplan.llm import Deadline
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -49,7 +53,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--decomposer", choices=("llm", "agenda", "none"))
     p.add_argument("--llm", metavar="SPEC", help="language model spec (default: embedded)")
     p.add_argument("--alias", metavar="NAME", help="Fast Downward alias for fd/the subgoal planner")
-    p.add_argument("--time-limit", type=float, default=120.0, metavar="S")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="seconds for the whole run: formulation, decomposition and planning (default 120)",
+    )
     p.add_argument("-o", "--output", metavar="PLANFILE", help="write the validated plan here")
     p.add_argument("--trace", metavar="TRACE.json", help="write the JSON trace here")
     p.add_argument("--seed", type=int, default=0)
@@ -116,10 +126,17 @@ def _needs_model(name: str, params: dict[str, str], overrides: dict[str, Any]) -
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    """Formulate if asked, plan, validate, print a summary; return the exit code."""
-    from nsplan.llm import UsageLedger, make_model
+    """Formulate if asked, plan, validate, print a summary; return the exit code.
+
+    ``--time-limit`` is one deadline for the whole run: formulation (model loading included)
+    spends from it, planning gets what is left, and every model call carries it, so that a
+    long generation is stopped rather than waited for.
+    """
+    from nsplan.llm import Deadline, UsageLedger, WatchedModel, make_model
     from nsplan.pipeline.methods import make_method, parse_method_spec
 
+    limit = Budget(time_s=args.time_limit).time_s  # checked here, before any work
+    deadline = Deadline.after(limit) if limit is not None else None
     name, params = parse_method_spec(args.method)
     overrides = _overrides(args, name)
     ledger = UsageLedger()
@@ -128,14 +145,16 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise ConfigError("give either PROBLEM or --scene/--goal/--from-json, not both")
     if not formulating and args.problem is None:
         raise ConfigError("give a PROBLEM file, or --scene and --goal, or --from-json")
+    progress = ModelProgress(err) if is_terminal(err) else None
     model = None
     if _needs_model(name, params, overrides) or formulating:
-        model = make_model(args.llm) if args.llm else make_model(None)
+        raw = make_model(args.llm) if args.llm else make_model(None)
+        model = WatchedModel(raw, deadline=deadline, progress=progress)
     try:
         formulation: dict[str, Any] | None = None
         if formulating:
             assert model is not None
-            task, formulation = _formulate(args, model, ledger, err)
+            task, formulation, reason = _formulate(args, model, ledger, err, deadline, progress)
             if task is None:
                 _write_trace(
                     args.trace,
@@ -144,21 +163,32 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                         "verdict": {
                             "success": False,
                             "failure_stage": "formulation",
-                            "failure_reason": "; ".join(formulation.get("errors", [])[:3]),
+                            "failure_reason": reason,
                         },
                     },
                 )
-                print(
-                    "formulation failed: " + "; ".join(formulation.get("errors", [])[:3]), file=out
-                )
+                print(f"formulation failed: {reason}", file=out)
                 return ExitCode.NEGATIVE
         else:
             from nsplan.pddl import load_task
 
             task = load_task(args.domain, args.problem)
+        left = None if deadline is None else deadline.remaining()
+        if deadline is not None and left is not None and left <= 0:
+            reason = f"time limit of {deadline.limit_s:g} s reached before planning started"
+            verdict = {"success": False, "failure_stage": "planning", "failure_reason": reason}
+            _write_trace(args.trace, {"formulation": formulation, "verdict": verdict})
+            print(f"no valid plan: {reason}", file=out)
+            return ExitCode.NEGATIVE
         planner = make_method(args.method, model=model, seed=args.seed, ledger=ledger, **overrides)
         print(f"nsplan plan: {planner.name} on {task.name} ...", file=err)
-        result = planner.solve(task, Budget(time_s=args.time_limit))
+        if progress is not None:
+            progress.start("planning")
+        try:
+            result = planner.solve(task, Budget(time_s=left))
+        finally:
+            if progress is not None:
+                progress.stop()
     finally:
         if model is not None:
             model.close()
@@ -201,8 +231,14 @@ def _robot_steps(args: argparse.Namespace, task: Task, plan: Plan, out: TextIO) 
 
 
 def _formulate(
-    args: argparse.Namespace, model: Any, ledger: Any, err: TextIO
-) -> tuple[Task | None, dict[str, Any]]:
+    args: argparse.Namespace,
+    model: Any,
+    ledger: Any,
+    err: TextIO,
+    deadline: Deadline | None,
+    progress: ModelProgress | None,
+) -> tuple[Task | None, dict[str, Any], str]:
+    """Run the formulation stage; return the task (None on failure), its record, and why not."""
     import importlib
 
     from nsplan.pddl import read_text
@@ -233,11 +269,28 @@ def _formulate(
         from nsplan.llm import Image
 
         image = Image.from_path(args.image)
-    print("nsplan plan: formulating the problem ...", file=err)
-    res = formulation_mod.formulate(
-        domain_text, scene, goal, model, image=image, ledger=ledger, seed=args.seed
-    )
-    return (res.task if res.ok else None), res.to_record()
+    if progress is None:
+        print("nsplan plan: formulating the problem ...", file=err)
+    else:
+        progress.start("formulating the problem")
+    try:
+        res = formulation_mod.formulate(
+            domain_text,
+            scene,
+            goal,
+            model,
+            image=image,
+            ledger=ledger,
+            seed=args.seed,
+            deadline=deadline,
+            progress=progress,
+        )
+    finally:
+        if progress is not None:
+            progress.stop()
+    # Out of time, the last error is the reason; earlier rounds' errors would bury it.
+    reason = res.errors[-1] if res.time_limit_reached else "; ".join(res.errors[:3])
+    return (res.task if res.ok else None), res.to_record(), reason or "no answer"
 
 
 def _write_trace(path: str | None, trace: dict[str, Any]) -> None:

@@ -11,7 +11,10 @@
             ...
 
 Wrap the model with ``CachedModel(model, LLMCache(path))`` to record and replay calls, and
-with ``UsageLedger().meter(model, "stage")`` to account for them per pipeline stage.
+with ``UsageLedger().meter(model, "stage")`` to account for them per pipeline stage. A
+request's ``deadline`` (``Deadline.after(30)``) stops generation when it passes (the sample
+ends with ``FinishReason.TIME`` and is never cached); ``WatchedModel`` puts one deadline and
+one progress callback on every call of a run.
 Backends load lazily: nothing is loaded or contacted until the first ``complete``.
 """
 
@@ -39,17 +42,21 @@ from nsplan.llm.spec import (
 from nsplan.llm.types import (
     ChatMessage,
     Completion,
+    Deadline,
     Fallback,
     FinishReason,
     Image,
     LLMRequest,
     ModelIdentity,
     ModelInfo,
+    Progress,
+    ProgressCallback,
     Sample,
     Token,
     Usage,
     sample_seed,
 )
+from nsplan.llm.watch import WatchedModel
 
 __all__ = [
     "BACKENDS",
@@ -60,6 +67,7 @@ __all__ = [
     "CachedModel",
     "ChatMessage",
     "Completion",
+    "Deadline",
     "Fallback",
     "FinishReason",
     "Image",
@@ -71,11 +79,14 @@ __all__ = [
     "MeteredModel",
     "ModelIdentity",
     "ModelInfo",
+    "Progress",
+    "ProgressCallback",
     "Sample",
     "StageUsage",
     "Token",
     "Usage",
     "UsageLedger",
+    "WatchedModel",
     "default_spec",
     "frequency_logweights",
     "line_logprobs",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from nsplan.errors import ConfigError
@@ -138,7 +138,12 @@ class MeteredModel:
         return self._stage
 
     def complete(self, request: LLMRequest) -> Completion:
-        """Forward the call and book it (failed calls are not booked)."""
+        """Forward the call, labelled with the stage for progress displays, and book it.
+
+        Failed calls are not booked. A label already on the request (an outer meter) stays.
+        """
+        if not request.stage:
+            request = replace(request, stage=self._stage)
         completion = self._model.complete(request)
         self._ledger.record(self._stage, completion)
         return completion

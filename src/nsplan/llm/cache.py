@@ -49,7 +49,8 @@ class CachedModel:
     """A LanguageModel that answers from an LLMCache and calls the wrapped model for misses.
 
     The wrapped model is only touched on a miss (or by ``info``), so a fully cached run never
-    loads weights or contacts a server. Nothing is stored from a call that raised.
+    loads weights or contacts a server. Nothing is stored from a call that raised, nor any
+    sample that the request's deadline cut short (``FinishReason.TIME``).
     """
 
     def __init__(
@@ -134,7 +135,10 @@ class CachedModel:
                 f"{identity.model} returned samples {sorted(by_index)}, expected "
                 f"{first}..{indices[-1]}"
             )
-        self._cache.put(rkey, identity, request, (by_index[i] for i in missing))
+        # A sample the deadline cut is not what the request asked for: a later call with more
+        # time must generate it again, not replay the stub.
+        complete = (by_index[i] for i in missing if not by_index[i].timed_out)
+        self._cache.put(rkey, identity, request, complete)
         samples = tuple(by_index[i] if i in missing else hits[keys[i]] for i in indices)
         cached = len(indices) - len(missing)
         fallbacks = merge_fallbacks(samples, *fresh.fallbacks)

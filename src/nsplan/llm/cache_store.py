@@ -358,13 +358,17 @@ class LLMCache:
     ) -> int:
         """Store samples of one request in one transaction; return how many were new.
 
-        A sample already stored (another process got there first) is left as it is.
+        A sample already stored (another process got there first) is left as it is. A sample
+        the deadline cut short (``FinishReason.TIME``) is skipped: replayed, it would pass for
+        the model's whole answer.
         """
         if self._readonly:
             raise ConfigError(f"the cache {self._path} was opened read-only: nothing is stored")
         now = self._clock()
         rows = []
         for s in samples:
+            if s.timed_out:
+                continue
             text = canonical_json(s.to_record())
             digest = hashlib.sha256(text.encode()).hexdigest()
             rows.append((sample_key(req_key, s.index), req_key, s.index, text, digest, now))

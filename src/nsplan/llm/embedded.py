@@ -8,6 +8,15 @@ as an HTTP server's.
 Samples are generated one request each, sample ``i`` with the seed ``sample_seed(seed, i)``.
 With ``parallel > 1`` the requests run concurrently on llama.cpp's slots: faster, but batching
 changes floating-point sums, so samples are then no longer bit-for-bit reproducible.
+
+A request with a deadline or a progress callback is streamed: llama.cpp hands over each token
+(and, with ``return_progress``, each batch of prompt it has read) to a callback, which reports
+progress and, once the deadline passes, returns True; xllamacpp then drops the stream and
+llama.cpp cancels the generation, so the slot is free at once. The prompt is read in batches
+of ``_PROMPT_BATCH`` tokens, so a long prompt can be stopped between batches too (measured on
+one thread of a busy 2-core machine: 1 to 2.5 s per batch of SmolLM2, and a 1462-token prompt
+read no slower than in one batch of 2048). A streamed reply carries no log-probability for the end-of-turn token and may split
+tokens differently at a stop string; text and finish reason are the same as unstreamed.
 """
 
 from __future__ import annotations
@@ -20,7 +29,7 @@ import time
 import urllib.request
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +42,7 @@ from nsplan.llm.types import (
     LLMRequest,
     ModelIdentity,
     ModelInfo,
+    Progress,
     Sample,
     Usage,
     merge_fallbacks,
@@ -49,6 +59,9 @@ _GGUF_MAGIC = b"GGUF"
 # fine-tunes apart, cheap enough to compute on every start, and independent of where the
 # file lives, so a cache made on one machine replays on another.
 _FINGERPRINT_BYTES = 1 << 20
+# Prompt tokens read per llama.cpp batch: a deadline can stop a long prompt only between
+# batches (see the module docstring).
+_PROMPT_BATCH = 128
 
 
 def find_embedded_model() -> Path:
@@ -202,6 +215,8 @@ class EmbeddedModel:
         params.cpuparams.n_threads = cfg.n_threads
         params.cpuparams_batch.n_threads = cfg.n_threads
         params.n_gpu_layers = cfg.n_gpu_layers
+        params.n_batch = _PROMPT_BATCH
+        params.n_ubatch = _PROMPT_BATCH
         params.warmup = False
         params.verbosity = -1  # llama.cpp logs to stderr otherwise; the library stays quiet
         params.hostnames = ["127.0.0.1"]
@@ -270,7 +285,11 @@ class EmbeddedModel:
         return data if isinstance(data, dict) else {}
 
     def complete(self, request: LLMRequest) -> Completion:
-        """Generate ``request.n`` samples, one seeded request each."""
+        """Generate ``request.n`` samples, one seeded request each (streamed under a deadline).
+
+        Samples that the deadline leaves no time for come back empty with
+        ``FinishReason.TIME``, so a completion always has ``request.n`` samples.
+        """
         if request.images and self._config.mmproj is None:
             raise LLMConfigError(
                 f"{self._config.path.name} takes no images: use a multimodal GGUF with its "
@@ -279,9 +298,10 @@ class EmbeddedModel:
         server = self._ensure_loaded()
         start = self._clock()
         indices = list(request.sample_indices)
+        tally = _Tally(request)
         if request.temperature == 0.0:
             # Greedy decoding ignores the seed: one generation serves every index.
-            first = self._one(server, request, indices[0])
+            first = self._one(server, request, indices[0], tally)
             samples = [first] + [_reindexed(first, i) for i in indices[1:]]
             prompt_tokens, completion_tokens = (
                 first.usage.prompt_tokens,
@@ -290,16 +310,20 @@ class EmbeddedModel:
         else:
             if self._config.parallel > 1 and len(indices) > 1:
                 with ThreadPoolExecutor(min(self._config.parallel, len(indices))) as pool:
-                    samples = list(pool.map(lambda i: self._one(server, request, i), indices))
+                    samples = list(
+                        pool.map(lambda i: self._one(server, request, i, tally), indices)
+                    )
             else:
-                samples = [self._one(server, request, i) for i in indices]
-            prompt_tokens = samples[0].usage.prompt_tokens
+                samples = [self._one(server, request, i, tally) for i in indices]
+            prompt_tokens = max(s.usage.prompt_tokens for s in samples)
             completion_tokens = sum(s.usage.completion_tokens for s in samples)
         usage = Usage(prompt_tokens, completion_tokens, self._clock() - start)
         frozen = tuple(samples)
         return Completion(frozen, usage, self._identity.model, merge_fallbacks(frozen))
 
-    def _one(self, server: Any, request: LLMRequest, index: int) -> Sample:
+    def _one(self, server: Any, request: LLMRequest, index: int, tally: _Tally) -> Sample:
+        if request.deadline is not None and request.deadline.passed():
+            return Sample.not_started(index)
         body: dict[str, Any] = {
             "max_tokens": request.max_tokens,
             "temperature": request.temperature,
@@ -319,17 +343,22 @@ class EmbeddedModel:
             body["stop"] = list(request.stop)
         if request.grammar is not None:
             body["grammar"] = request.grammar
+        if request.is_chat:
+            body["messages"] = [m.to_openai() for m in request.messages]
+            body["logprobs"] = True
+            body["top_logprobs"] = 1  # 0 makes llama.cpp send no log-probabilities at all
+            handle = server.handle_chat_completions
+        else:
+            body["prompt"] = request.prompt
+            body["logprobs"] = 1
+            handle = server.handle_completions
         start = self._clock()
+        timed_out = False
         try:
-            if request.is_chat:
-                body["messages"] = [m.to_openai() for m in request.messages]
-                body["logprobs"] = True
-                body["top_logprobs"] = 1  # 0 makes llama.cpp send no log-probabilities at all
-                reply = server.handle_chat_completions(body)
+            if request.deadline is None and request.progress is None:
+                reply = handle(body)
             else:
-                body["prompt"] = request.prompt
-                body["logprobs"] = 1
-                reply = server.handle_completions(body)
+                reply, timed_out = _stream(handle, body, request, tally)
         except (RuntimeError, ValueError) as exc:
             if "image" in str(exc):
                 raise LLMConfigError(f"{self._config.path.name}: {exc}") from exc
@@ -353,7 +382,11 @@ class EmbeddedModel:
                 f"context of {self._config.n_ctx} tokens: shorten the prompt, lower max_tokens, "
                 "or raise n_ctx (e.g. --llm 'embedded?n_ctx=8192')"
             )
-        return build_sample(choice, index, Usage(n_in, n_out, elapsed))
+        sample = build_sample(choice, index, Usage(n_in, n_out, elapsed))
+        if timed_out:
+            sample = replace(sample, finish_reason=FinishReason.TIME)
+        tally.finished()
+        return sample
 
     def _error(self, error: object, request: LLMRequest) -> Exception:
         info = error if isinstance(error, Mapping) else {"message": str(error)}
@@ -367,6 +400,112 @@ class EmbeddedModel:
         if info.get("type") == "invalid_request_error":
             return ConfigError(f"llama.cpp rejected the request: {message}")
         return LLMResponseError(f"llama.cpp answered with an error: {message}")
+
+
+class _Tally:
+    """Counts one call's generated tokens over its samples (threads share it) for Progress."""
+
+    def __init__(self, request: LLMRequest) -> None:
+        self._request = request
+        self._lock = threading.Lock()
+        self._tokens = 0
+        self._done = 0
+
+    def report(self, new_tokens: int, prompt_done: int = 0, prompt_total: int = 0) -> None:
+        """Count ``new_tokens`` more and tell the request's progress callback, if any."""
+        callback = self._request.progress
+        with self._lock:
+            self._tokens += new_tokens
+            event = Progress(
+                self._request.stage,
+                self._tokens,
+                self._done,
+                self._request.n,
+                prompt_done,
+                prompt_total,
+            )
+        if callback is not None:
+            callback(event)
+
+    def finished(self) -> None:
+        """Count one more finished sample."""
+        with self._lock:
+            self._done += 1
+
+
+def _stream(
+    handle: Callable[..., Any], body: dict[str, Any], request: LLMRequest, tally: _Tally
+) -> tuple[dict[str, Any], bool]:
+    """Run one streamed generation; return the reply rebuilt unstreamed, and if time ran out.
+
+    The callback runs inside llama.cpp's loop, where xllamacpp turns anything it raises into
+    "stop"; so what the progress callback raises (Ctrl-C's KeyboardInterrupt too) is kept and
+    raised again here, after llama.cpp has let go of the generation.
+    """
+    chat = request.is_chat
+    text: list[str] = []
+    tokens: list[Any] = []
+    finish: list[object] = [None]
+    usage: dict[str, Any] = {}
+    error: dict[str, Any] = {}
+    raised: list[BaseException] = []
+    timed_out = [False]
+    prompt_total = [0]
+    deadline = request.deadline
+
+    def on_chunk(chunk: Any) -> bool:
+        try:
+            if not isinstance(chunk, Mapping):
+                error["error"] = {"message": f"unreadable stream chunk: {chunk!r:.200}"}
+                return True
+            if "error" in chunk:
+                error["error"] = chunk["error"]
+                return True
+            if isinstance(chunk.get("usage"), Mapping):
+                usage.update(chunk["usage"])
+            new = 0
+            for choice in chunk.get("choices") or ():
+                part = (choice.get("delta") or {}).get("content") if chat else choice.get("text")
+                if isinstance(part, str):
+                    text.append(part)
+                entries = (choice.get("logprobs") or {}).get("content")
+                if isinstance(entries, list):
+                    tokens.extend(entries)
+                    new += len(entries)
+                if choice.get("finish_reason") is not None:
+                    finish[0] = choice["finish_reason"]
+            read = chunk.get("prompt_progress")
+            if isinstance(read, Mapping):
+                done = int(read.get("processed", 0)) + int(read.get("cache", 0))
+                prompt_total[0] = int(read.get("total", 0))
+                tally.report(new, done, prompt_total[0])
+            elif new:
+                tally.report(new)
+            if deadline is not None and deadline.passed():
+                timed_out[0] = True
+                return True
+            return False
+        except BaseException as exc:  # noqa: BLE001 - re-raised below, outside llama.cpp
+            raised.append(exc)
+            return True
+
+    handle(body | {"stream": True, "return_progress": True}, on_chunk)
+    if raised:
+        raise raised[0]
+    if error:
+        return error, False
+    if finish[0] is None and not timed_out[0]:
+        raise LLMResponseError("llama.cpp ended the stream without a finish reason")
+    content = "".join(text)
+    choice: dict[str, Any] = {"index": 0, "logprobs": {"content": tokens}}
+    choice["finish_reason"] = finish[0] if finish[0] is not None else "length"
+    if chat:
+        choice["message"] = {"role": "assistant", "content": content}
+    else:
+        choice["text"] = content
+    if not usage:  # stopped before llama.cpp's last chunk, which carries the usage
+        usage = {"prompt_tokens": prompt_total[0], "completion_tokens": len(tokens)}
+    return {"choices": [choice], "usage": usage}, timed_out[0]
 
 
 def _reindexed(sample: Sample, index: int) -> Sample:

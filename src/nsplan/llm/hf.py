@@ -30,6 +30,7 @@ from nsplan.llm.types import (
     LLMRequest,
     ModelIdentity,
     ModelInfo,
+    Progress,
     Sample,
     Usage,
     merge_fallbacks,
@@ -119,12 +120,15 @@ def decode(
     rng: np.random.Generator,
     eos_ids: frozenset[int],
     stop: Sequence[str] = (),
+    out_of_time: Callable[[], bool] = lambda: False,
+    on_token: Callable[[], None] = lambda: None,
 ) -> Decoded:
     """Sample one continuation.
 
     ``step(ids)`` feeds ``ids`` after everything fed before and returns the next-token logits.
     End-of-sequence tokens and stop strings end the sample and are not part of it, as with
-    OpenAI-style servers.
+    OpenAI-style servers. ``out_of_time()`` is asked before each token: True ends the sample
+    there with ``FinishReason.TIME``. ``on_token()`` is called after each generated token.
     """
     logits = step(list(prompt_ids))
     generated: list[int] = []
@@ -132,12 +136,16 @@ def decode(
     shown = ""
     finish = FinishReason.LENGTH
     for _ in range(max_tokens):
+        if out_of_time():
+            finish = FinishReason.TIME  # ``shown`` ends at the last whole character
+            break
         token = _choose(logits, temperature, top_p, rng)
         logprob = float(_log_softmax(logits)[token])
         if token in eos_ids:
             finish = FinishReason.STOP
             break
         generated.append(token)
+        on_token()
         text = detokenize(generated)
         if text.endswith("\ufffd"):  # a character split across tokens: wait for its end
             pieces.append(("", logprob))
@@ -297,7 +305,21 @@ class HFModel:
 
         start = self._clock()
         samples: list[Sample] = []
+        deadline = request.deadline
+        tokens = [0]
+
+        def out_of_time() -> bool:
+            return deadline is not None and deadline.passed()
+
+        def on_token() -> None:
+            tokens[0] += 1
+            if request.progress is not None:
+                request.progress(Progress(request.stage, tokens[0], len(samples), request.n))
+
         for index in request.sample_indices:
+            if out_of_time():
+                samples.append(Sample.not_started(index))
+                continue
             past: list[Any] = [None]
 
             def step(ids: Sequence[int], past: list[Any] = past) -> np.ndarray:
@@ -322,6 +344,8 @@ class HFModel:
                 rng=np.random.default_rng(seed),
                 eos_ids=eos_ids,
                 stop=request.stop,
+                out_of_time=out_of_time,
+                on_token=on_token,
             )
             usage = Usage(len(prompt_ids), len(decoded.tokens), self._clock() - t0)
             choice = ParsedChoice(index, decoded.text, decoded.tokens, decoded.finish_reason)

@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 from nsplan.errors import (
     ConfigError,
     LLMConfigError,
+    LLMConnectionError,
     LLMResponseError,
 )
 from nsplan.llm._reply import build_sample, reply_choices, reply_usage
@@ -189,9 +190,18 @@ class OpenAICompatModel:
         prompt_tokens = completion_tokens = 0
         want_logprobs = self._logprobs is not False
         while pending:
+            if request.deadline is not None and request.deadline.passed():
+                # No time for the rest: empty TIME samples, which no cache stores.
+                samples.extend(Sample.not_started(i) for i in pending)
+                break
             batch = len(pending) if self._native_n is not False else 1
             try:
                 reply, elapsed = self._generate(request, batch, pending[0], want_logprobs)
+            except LLMConnectionError as exc:
+                if _waited_out(exc) and request.deadline is not None:
+                    if request.deadline.passed():
+                        continue  # the wait was cut by the deadline: the loop ends above
+                raise
             except Refused as refused:
                 if refused.param == "n" and batch > 1:
                     self._native_n = False
@@ -256,7 +266,10 @@ class OpenAICompatModel:
                 kwargs["logprobs"] = 1
             create = client.completions.with_raw_response.create
         start = self._clock()
-        raw = self._with_retries(lambda timeout: create(**kwargs, timeout=timeout), refusable=True)
+        limit = None if request.deadline is None else request.deadline.remaining()
+        raw = self._with_retries(
+            lambda timeout: create(**kwargs, timeout=timeout), refusable=True, limit_s=limit
+        )
         elapsed = self._clock() - start
         return self._json(raw), elapsed
 
@@ -293,13 +306,19 @@ class OpenAICompatModel:
         connect = min(self._config.connect_timeout_s, read_s)
         return openai.Timeout(read_s, connect=connect)
 
-    def _with_retries(self, call: Callable[[Any], T], *, refusable: bool = False) -> T:
-        """Run ``call(timeout)`` with retries, all within ``total_timeout_s``.
+    def _with_retries(
+        self, call: Callable[[Any], T], *, refusable: bool = False, limit_s: float | None = None
+    ) -> T:
+        """Run ``call(timeout)`` with retries, all within ``total_timeout_s`` (and ``limit_s``).
 
         Each attempt gets the read timeout or what is left of the total, whichever is less;
-        no attempt starts with less than a tenth of a second left.
+        no attempt starts with less than a tenth of a second left. ``limit_s`` is what is left
+        of the request's deadline: a server cannot be told to stop, so the wait is cut instead.
         """
-        deadline = self._clock() + self._config.total_timeout_s
+        total = self._config.total_timeout_s
+        if limit_s is not None:
+            total = max(min(total, limit_s), 0.1)
+        deadline = self._clock() + total
 
         def left() -> float:
             return deadline - self._clock()
@@ -388,6 +407,13 @@ class OpenAICompatModel:
             if isinstance(item, dict) and item.get("id") == self._config.model:
                 return item
         return {}
+
+
+def _waited_out(exc: LLMConnectionError) -> bool:
+    """Return True for an error that was a timeout (not a refused connection or HTTP 5xx)."""
+    import openai
+
+    return isinstance(exc.__cause__, openai.APITimeoutError)
 
 
 def _with_fallback(sample: Sample, fallback: Fallback) -> Sample:

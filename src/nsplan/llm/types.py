@@ -10,22 +10,26 @@ import base64
 import hashlib
 import math
 import mimetypes
+import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from nsplan.errors import ConfigError, LLMResponseError
 
 __all__ = [
     "ChatMessage",
     "Completion",
+    "Deadline",
     "Fallback",
     "FinishReason",
     "Image",
     "LLMRequest",
     "ModelIdentity",
     "ModelInfo",
+    "Progress",
+    "ProgressCallback",
     "Sample",
     "Token",
     "Usage",
@@ -36,11 +40,17 @@ _ROLES = frozenset({"system", "user", "assistant"})
 
 
 class FinishReason(StrEnum):
-    """Why a sample ended: a stop string or end-of-turn, the token limit, or something else."""
+    """Why a sample ended: a stop string or end-of-turn, the token limit, or something else.
+
+    ``TIME`` is nsplan's own: the request's deadline passed and the backend stopped generating.
+    Such a sample is cut short (possibly empty, if it never started), and no cache stores it,
+    because a later call with more time would have gone on.
+    """
 
     STOP = "stop"
     LENGTH = "length"
     CONTENT_FILTER = "content_filter"
+    TIME = "time"
     OTHER = "other"
 
     @classmethod
@@ -127,6 +137,67 @@ class ChatMessage:
 
 
 @dataclass(frozen=True, slots=True)
+class Deadline:
+    """A point in time (a ``time.monotonic()`` value) by which a run must be done.
+
+    A point rather than a duration, so that it passes unchanged through wrappers, retries and
+    stages, each of which would otherwise have to subtract what it spent. ``limit_s`` is the
+    limit the deadline was made from, kept for messages ("time limit of 30 s reached").
+    """
+
+    at: float
+    limit_s: float
+
+    @classmethod
+    def after(cls, seconds: float, *, now: float | None = None) -> Deadline:
+        """Return the deadline ``seconds`` from ``now`` (default: ``time.monotonic()``)."""
+        if not (math.isfinite(seconds) and seconds > 0):
+            raise ConfigError(f"a time limit must be a positive number of seconds, not {seconds}")
+        start = time.monotonic() if now is None else now
+        return cls(start + seconds, seconds)
+
+    def remaining(self, now: float | None = None) -> float:
+        """Return the seconds left (negative once passed)."""
+        return self.at - (time.monotonic() if now is None else now)
+
+    def passed(self, now: float | None = None) -> bool:
+        """Return True once the deadline is reached."""
+        return self.remaining(now) <= 0.0
+
+    def earlier(self, other: Deadline | None) -> Deadline:
+        """Return whichever of the two deadlines comes first."""
+        return self if other is None or self.at <= other.at else other
+
+
+@dataclass(frozen=True, slots=True)
+class Progress:
+    """How far a model call has got, reported while it runs (for a display, never a record).
+
+    ``tokens`` counts the tokens generated so far by the call (over all its samples);
+    ``prompt_done`` of ``prompt_total`` prompt tokens are read (both 0 when the backend does
+    not say). ``stage`` is the ledger stage the call is booked to ("" when not metered).
+    """
+
+    stage: str
+    tokens: int
+    samples_done: int = 0
+    samples: int = 1
+    prompt_done: int = 0
+    prompt_total: int = 0
+
+
+class ProgressCallback(Protocol):
+    """Receives Progress while a model call runs; called from the generating thread.
+
+    It is called up to once per generated token, so it must be cheap: a display keeps the
+    latest value and redraws on its own schedule. What it raises stops the generation and is
+    raised again by ``complete``.
+    """
+
+    def __call__(self, progress: Progress) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
 class LLMRequest:
     """One model call: either chat ``messages`` or a raw ``prompt``, and how to sample.
 
@@ -147,6 +218,15 @@ class LLMRequest:
     #: A GBNF grammar (llama.cpp's format) the sample must follow, or None. Backends that
     #: honour grammars apply it; the others drop it and record ``Fallback.NO_GRAMMAR``.
     grammar: str | None = None
+    # How long the call may take and who watches it: they shape when a sample ends, not its
+    # distribution, so they are left out of equality, the hash and ``cache_form`` (a cache hit
+    # answers whatever the deadline). A sample the deadline cut ends with FinishReason.TIME.
+    #: Stop generating when this passes; samples not started by then come back empty.
+    deadline: Deadline | None = field(default=None, compare=False)
+    #: Called while the call runs (backends that cannot report progress never call it).
+    progress: ProgressCallback | None = field(default=None, compare=False)
+    #: The ledger stage this call is booked to; set by MeteredModel, shown by progress displays.
+    stage: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         if (self.prompt is None) == (not self.messages):
@@ -167,6 +247,10 @@ class LLMRequest:
             raise ConfigError("stop strings must be non-empty")
         if self.grammar is not None and not self.grammar.strip():
             raise ConfigError("a grammar must be non-empty GBNF text (or None)")
+        if self.deadline is not None and not isinstance(self.deadline, Deadline):
+            raise ConfigError("deadline must be a Deadline (e.g. Deadline.after(30)) or None")
+        if self.progress is not None and not callable(self.progress):
+            raise ConfigError("progress must be a callable taking a Progress, or None")
 
     @property
     def is_chat(self) -> bool:
@@ -191,7 +275,9 @@ class LLMRequest:
         """Return every field that shapes a sample's distribution, as JSON-able data.
 
         ``n`` and ``first_sample`` are left out on purpose: the sample index is hashed
-        separately, and the samples of a request are independent draws.
+        separately, and the samples of a request are independent draws. ``deadline``,
+        ``progress`` and ``stage`` are left out too: they do not change what a finished sample
+        looks like, and a sample the deadline cut is never stored.
         """
         form: dict[str, Any] = {
             "kind": "chat" if self.is_chat else "prompt",
@@ -287,6 +373,16 @@ class Sample:
     usage: Usage = field(default_factory=Usage)
     fallbacks: tuple[Fallback, ...] = ()
     cached: bool = False
+
+    @property
+    def timed_out(self) -> bool:
+        """Return True when the request's deadline cut this sample short."""
+        return self.finish_reason is FinishReason.TIME
+
+    @classmethod
+    def not_started(cls, index: int) -> Sample:
+        """Return the empty sample of an index the deadline left no time for."""
+        return cls(index, "", (), FinishReason.TIME)
 
     @property
     def has_logprobs(self) -> bool:

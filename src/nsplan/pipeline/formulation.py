@@ -18,13 +18,19 @@ run is reproducible and the repair prompt, not chance, changes the next answer);
 round resends the first prompt, the previous answer and the errors, not a growing history,
 so that prompts stay within a small model's context; comments are stripped from the domain
 in the prompt for the same reason.
+
+A ``deadline`` bounds the whole stage: every model call carries it (the backend stops
+generating when it passes), no round starts after it, and a stage that runs out of time is a
+failed stage with ``time_limit_reached`` set and an error saying so ("time limit of 30 s
+reached after 312 tokens"), never an exception. ``progress`` is handed to each model call for
+a display (the command line draws it; this module never prints).
 """
 
 from __future__ import annotations
 
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError, NsplanError, PDDLError
@@ -32,7 +38,14 @@ from nsplan.grammars.problem import candidate_objects, domain_signature, problem
 from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
 from nsplan.llm.backend import LanguageModel
-from nsplan.llm.types import ChatMessage, Fallback, Image, LLMRequest
+from nsplan.llm.types import (
+    ChatMessage,
+    Deadline,
+    Fallback,
+    Image,
+    LLMRequest,
+    ProgressCallback,
+)
 from nsplan.model.domain import Domain
 from nsplan.model.task import Task
 from nsplan.pipeline.formulation_examples import (
@@ -101,6 +114,7 @@ class FormulationResult:
     per failed round, in order. ``problem_pddl`` is the last answer's problem text (the
     checked problem when ``ok``; empty when no answer held one). ``grammar_used`` is True when
     every problem call was sent with a grammar that the backend applied.
+    ``time_limit_reached`` is True when the deadline ended the stage (the last error says so).
     """
 
     ok: bool
@@ -115,6 +129,12 @@ class FormulationResult:
     prompt_version: str
     wall_time_s: float = 0.0
     notes: tuple[str, ...] = field(default=())
+    time_limit_reached: bool = False
+
+    @property
+    def completion_tokens(self) -> int:
+        """Return the tokens the model generated in this stage (all calls)."""
+        return sum(a.completion_tokens for a in self.attempts)
 
     @property
     def failure_reason(self) -> str | None:
@@ -136,6 +156,7 @@ class FormulationResult:
             "prompt_version": self.prompt_version,
             "wall_time_s": self.wall_time_s,
             "notes": list(self.notes),
+            "time_limit_reached": self.time_limit_reached,
         }
 
 
@@ -239,6 +260,8 @@ def formulate(
     seed: int = 0,
     max_tokens: int | None = None,
     use_example: bool = True,
+    deadline: Deadline | None = None,
+    progress: ProgressCallback | None = None,
 ) -> FormulationResult:
     """Write, check and repair a problem PDDL for ``scene`` and ``goal`` (module docstring).
 
@@ -246,7 +269,8 @@ def formulate(
     (``use_example=False``: no example at all). ``max_tokens`` defaults to twice the
     example problem's length in characters over three (at least 384). Raises only on bad
     input (a domain that does not parse, no scene at all) and on model failures that are not
-    the answer's fault (unreachable server); a context overflow ends the stage cleanly.
+    the answer's fault (unreachable server); a context overflow and the ``deadline``
+    (``Deadline.after(30)``) end the stage cleanly.
     """
     if repair_rounds < 0:
         raise ConfigError(f"repair_rounds must be >= 0, not {repair_rounds}")
@@ -265,7 +289,8 @@ def formulate(
     problem_model = ledger.meter(model, STAGE) if ledger is not None else model
 
     if image is not None:
-        described = _describe(model, image, prompt.section("scene-question").strip(), ledger, seed)
+        question = prompt.section("scene-question").strip()
+        described = _describe(model, image, question, ledger, seed, deadline, progress)
         attempts.append(described)
         if described.error is None:
             scene = f"{described.answer.strip()}\n{scene}".strip()
@@ -289,7 +314,12 @@ def formulate(
     task: Task | None = None
     rounds = 0
     previous: tuple[str, str] | None = None
+    timed_out = False
     for rnd in range(1 + repair_rounds):
+        if deadline is not None and deadline.passed():
+            timed_out = True
+            errors.append(_time_limit_error(deadline, attempts))
+            break
         request_messages: tuple[ChatMessage, ...] = messages
         if previous is not None:
             request_messages = messages + (
@@ -302,6 +332,8 @@ def formulate(
             seed=seed,
             max_tokens=max_tokens,
             grammar=grammar,
+            deadline=deadline,
+            progress=progress,
         )
         key = request_key(model.identity, request)
         rounds = rnd + 1
@@ -318,7 +350,8 @@ def formulate(
         sample = completion.samples[0]
         if Fallback.NO_GRAMMAR in sample.fallbacks or Fallback.NO_GRAMMAR in completion.fallbacks:
             grammar_applied = False
-        text, error = extract_problem(sample.text)
+        timed_out = sample.timed_out
+        text, error = (None, None) if timed_out else extract_problem(sample.text)
         if text is not None:
             last_problem = text
             task, error = check_problem(domain, text)
@@ -336,6 +369,10 @@ def formulate(
                 wall_time_s=completion.usage.wall_time_s,
             )
         )
+        if timed_out:  # by our deadline, or by one a wrapper of the model put on the call
+            errors.append(_time_limit_error(deadline, attempts))
+            attempts[-1] = replace(attempts[-1], error=errors[-1])
+            break
         if error is None:
             break
         errors.append(error)
@@ -355,11 +392,29 @@ def formulate(
         prompt_version=prompt.version,
         wall_time_s=time.perf_counter() - start,
         notes=tuple(notes),
+        time_limit_reached=timed_out,
+    )
+
+
+def _time_limit_error(deadline: Deadline | None, attempts: list[FormulationAttempt]) -> str:
+    """Say that time ran out, and how far the model had got: the stage's one-line reason."""
+    tokens = sum(a.completion_tokens for a in attempts)
+    rounds = sum(1 for a in attempts if a.kind == "problem")
+    limit = "the time limit" if deadline is None else f"time limit of {deadline.limit_s:g} s"
+    return (
+        f"{limit} reached after {tokens} generated tokens "
+        f"in {rounds} model call{'' if rounds == 1 else 's'}"
     )
 
 
 def _describe(
-    model: LanguageModel, image: Image, question: str, ledger: UsageLedger | None, seed: int
+    model: LanguageModel,
+    image: Image,
+    question: str,
+    ledger: UsageLedger | None,
+    seed: int,
+    deadline: Deadline | None,
+    progress: ProgressCallback | None,
 ) -> FormulationAttempt:
     """Ask the paper's scene question about ``image``; a model without vision is noted."""
     metered = ledger.meter(model, SCENE_STAGE) if ledger is not None else model
@@ -368,6 +423,8 @@ def _describe(
         temperature=0.0,
         seed=seed,
         max_tokens=512,
+        deadline=deadline,
+        progress=progress,
     )
     key = request_key(model.identity, request)
     try:
@@ -379,6 +436,8 @@ def _describe(
         )
     sample = completion.samples[0]
     error = None if sample.text.strip() else "the scene description is empty"
+    if sample.timed_out:
+        error = "the time limit was reached while describing the scene"
     return FormulationAttempt(
         0,
         "scene",
