@@ -150,3 +150,25 @@ def test_model_spec_is_resolved_in_the_parent(monkeypatch: pytest.MonkeyPatch) -
     assert again.items()[0].llm == "embedded?adapter=none"
     assert again.items()[0].llm_adapter is None
     assert again.config_hash != config.config_hash
+
+
+@pytest.mark.slow
+def test_plan_summary_says_assisted_not_pure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``nsplan plan --method mcts --fallback symbolic`` with the garbage model gives a valid
+    plan that the summary calls assisted; the paper's defaults give no valid plan."""
+    assert main(["generate", "gripper-new", "--n", "2", "--out", str(tmp_path)]) == 0
+    domain, problem = tmp_path / "domain.pddl", tmp_path / "gripper-new-n02-s0-i000.pddl"
+    monkeypatch.setenv("OPENAI_API_KEY", "test-key")
+    with StubServer(Behaviour(reply=GARBAGE)) as server:
+        spec = f"openai:stub-model?base_url={server.url}&retries=0"
+        base = ["plan", str(domain), str(problem), "--method", "mcts", "--llm", spec]
+        base += ["--decomposer", "agenda", "--ns", "2"]
+        capsys.readouterr()
+        assert main([*base, "--fallback", "symbolic"]) == 0
+        out = capsys.readouterr().out
+        assert "valid plan" in out and "assisted, not pure" in out and "0 by the model" in out
+        assert main(base) == 1
+        out = capsys.readouterr().out
+        assert "no valid plan" in out and "pure" not in out

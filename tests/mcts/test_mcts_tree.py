@@ -81,10 +81,12 @@ def test_unknown_actions_objects_and_garbage_are_dropped_with_a_reason(task: Tas
     assert tree.edges[0].count == 2 and len(tree.nodes[1].children) == 1
 
 
-def test_truncated_last_line_is_recorded_as_truncated(task: Task) -> None:
-    """A last line cut by the token limit is dropped as truncated, not as garbage."""
-    text = "(unstack b2 b1)\n(put-down b2"
-    cut = Sample(0, text, sample(0, text).tokens, FinishReason.LENGTH)
+@pytest.mark.parametrize("finish", [FinishReason.LENGTH, FinishReason.TIME])
+def test_truncated_last_line_is_recorded_as_truncated(task: Task, finish: FinishReason) -> None:
+    """A last line cut by the token limit or by the deadline is dropped as truncated, not
+    read as an action (``put-down b2 p1`` is a whole action; the sample was stopped)."""
+    text = "(unstack b2 b1)\n(put-down b2 p1"
+    cut = Sample(0, text, sample(0, text).tokens, finish)
     plans, _ = parse_samples(task, Completion((cut,), Usage(), "scripted"))
     tree = build_tree(task, plans)
     assert [d.reason for d in tree.dropped] == [DropReason.TRUNCATED]

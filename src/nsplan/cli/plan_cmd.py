@@ -117,14 +117,6 @@ def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
     return out
 
 
-def _needs_model(name: str, params: dict[str, str], overrides: dict[str, Any]) -> bool:
-    if name in ("cot", "mcts", "mcts-nodecomp"):
-        return True
-    if name in ("symbolic", "auto"):
-        return str(overrides.get("decomposer", params.get("decomposer", "llm"))) == "llm"
-    return False
-
-
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Formulate if asked, plan, validate, print a summary; return the exit code.
 
@@ -133,12 +125,13 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     long generation is stopped rather than waited for.
     """
     from nsplan.llm import Deadline, UsageLedger, WatchedModel, make_model
-    from nsplan.pipeline.methods import make_method, parse_method_spec
+    from nsplan.pipeline.methods import make_method, parse_method_spec, resolve_method
 
     limit = Budget(time_s=args.time_limit).time_s  # checked here, before any work
     deadline = Deadline.after(limit) if limit is not None else None
-    name, params = parse_method_spec(args.method)
-    overrides = _overrides(args, name)
+    name, _ = parse_method_spec(args.method)
+    # Resolved once, before any work: every parameter's name, type and range is checked.
+    method = resolve_method(args.method, **_overrides(args, name))
     ledger = UsageLedger()
     formulating = args.scene is not None or args.goal is not None or args.from_json is not None
     if formulating and args.problem is not None:
@@ -147,7 +140,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise ConfigError("give a PROBLEM file, or --scene and --goal, or --from-json")
     progress = ModelProgress(err) if is_terminal(err) else None
     model = None
-    if _needs_model(name, params, overrides) or formulating:
+    if method.uses_model or formulating:
         raw = make_model(args.llm) if args.llm else make_model(None)
         model = WatchedModel(raw, deadline=deadline, progress=progress)
     try:
@@ -180,7 +173,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             _write_trace(args.trace, {"formulation": formulation, "verdict": verdict})
             print(f"no valid plan: {reason}", file=out)
             return ExitCode.NEGATIVE
-        planner = make_method(args.method, model=model, seed=args.seed, ledger=ledger, **overrides)
+        planner = make_method(method, model=model, seed=args.seed, ledger=ledger)
         print(f"nsplan plan: {planner.name} on {task.name} ...", file=err)
         if progress is not None:
             progress.start("planning")
@@ -198,7 +191,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if formulation is not None:
         trace["formulation"] = formulation
     _write_trace(args.trace, trace)
-    _summary(result, task, out)
+    _summary(result, task, out, method.plans_with_model)
     if result.plan is not None:
         if args.output:
             write_plan(args.output, result.plan)
@@ -304,12 +297,24 @@ def _write_trace(path: str | None, trace: dict[str, Any]) -> None:
     tmp.replace(target)
 
 
-def _summary(result: PlanResult, task: Task, out: TextIO) -> None:
+def _summary(result: PlanResult, task: Task, out: TextIO, plans_with_model: bool) -> None:
     d = result.details
     s = result.stats
     verdict = "valid plan" if result.plan is not None else "no valid plan"
     length = f", {len(result.plan)} steps" if result.plan is not None else ""
     print(f"{verdict}{length} ({result.planner}, {result.wall_time_s:.2f} s)", file=out)
+    if plans_with_model and result.plan is not None:
+        # The paper's success for a model planner: every action from the model.
+        if result.by_model:
+            print("  pure: every action came from the model", file=out)
+        else:
+            by = d.get("solved_by") or {}
+            print(
+                "  assisted, not pure: "
+                f"{by.get('fallback', 0)} sub-plan(s) by a symbolic fallback, "
+                f"{by.get('resplit', 0)} subgoal(s) re-split, {by.get('model', 0)} by the model",
+                file=out,
+            )
     if s:
         times = ", ".join(
             f"{stage} {s.get(f'time_{stage}_s', 0):.2f} s"

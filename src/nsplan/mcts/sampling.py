@@ -273,7 +273,9 @@ def parse_samples(task: Task, completion: Completion) -> tuple[tuple[SampledPlan
                     else freq.get(str(step), 0.0)
                 )
             last = k == len(rows) - 1
-            cut = last and sample.finish_reason is FinishReason.LENGTH and not text.endswith(")")
+            # A sample stopped by its token limit or its deadline may end mid-action.
+            stopped = sample.finish_reason in (FinishReason.LENGTH, FinishReason.TIME)
+            cut = last and stopped and not text.endswith(")")
             steps.append(SampledStep(number, text, None if cut else step, weight, cut))
         plans.append(SampledPlan(sample.index, tuple(steps), sample.finish_reason, sample.text))
     return tuple(plans), "logprob" if use_logprobs else "frequency"
