@@ -1,4 +1,13 @@
-"""The offline policy against the base model, on held-out problems (seed 0, the sweep's).
+"""The offline policy against the base model, on distinct held-out problems of seed 0.
+
+Held out by content: per domain and size, the first ``--problems`` problems of seed 0 (the
+sweep's) whose ``problem_hash`` is new and is not one of the shipped adapter's training
+problems (``nsplan.policy.heldout``: regenerated from its recipe); seed numbers alone do
+not separate them (Blocksworld-new at n = 2 has two problems in all, both trained on). At
+the sub-problem level, sub-problems the shipped adapter was trained on (same content hash)
+are skipped as well. Every record carries its problem's hash (and a sub-problem's its own);
+a ``selection`` record per domain and size says how many held-out problems there were among
+the first ``--scan`` indices, so a short size shows as short.
 
 Two levels, both with the embedded SmolLM2 and Fast Downward nowhere in the loop:
 
@@ -17,9 +26,10 @@ grammar), ``tuned`` (the shipped adapter, plan grammar), ``tuned-none`` (adapter
 Results are JSON lines appended to ``--out`` (a rerun skips what is there); ``--summary``
 prints the Markdown tables the README shows.
 
-    python benchmarks/bench_policy.py --level sub --configs base-grammar,tuned --sizes 2,4,6
+    python benchmarks/bench_policy.py --level sub --configs base-grammar,tuned --sizes 2,4,6 \\
+        --out benchmarks/results/policy-sub-heldout.jsonl
     python benchmarks/bench_policy.py --level problem --configs tuned --methods agenda \\
-        --sizes 2-6 --problems 3
+        --sizes 2-6 --problems 3 --out benchmarks/results/policy-problem-heldout.jsonl
     python benchmarks/bench_policy.py --summary benchmarks/results/policy-*.jsonl --parts 2
 """
 
@@ -46,6 +56,10 @@ METHODS = {
     "cot": "cot",
 }
 DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
+#: The MCTS settings the README's evaluation runs, named because the methods' defaults are
+#: now the paper's (temperature 0, no re-sampling, no re-split, no elimination): these were
+#: the defaults when the first figures were measured, so old and new figures compare.
+NSPLAN_MCTS = "temperature=0.7,resample_rounds=1,max_depth=2,eliminate=true"
 
 
 def _done(path: Path) -> set[str]:
@@ -66,6 +80,41 @@ def _append(path: Path, record: dict[str, Any]) -> None:
         fh.flush()
 
 
+def _selected(args: argparse.Namespace, domain: str, n: int) -> list[tuple[int, str]]:
+    """Pick this size's distinct held-out problems and record how many there were."""
+    from nsplan.policy.heldout import distinct_heldout
+
+    picked = distinct_heldout(domain, n, args.problems, args.trained, scan=args.scan)
+    key = f"selection/{domain}/{n}/{args.problems}/{args.scan}"
+    if key not in _done(args.out):
+        record = {
+            "key": key,
+            "level": "selection",
+            "domain": domain,
+            "n": n,
+            "wanted": args.problems,
+            "scanned": args.scan,
+            "found": len(picked),
+            "indices": [i for i, _ in picked],
+            "problem_hashes": [h for _, h in picked],
+        }
+        _append(args.out, record)
+    if len(picked) < args.problems:
+        print(
+            f"{domain} n={n}: only {len(picked)} distinct held-out problem(s) among the "
+            f"first {args.scan} indices of seed 0",
+            file=sys.stderr,
+            flush=True,
+        )
+    return picked
+
+
+def _trained_subs(domain: str, n: int) -> frozenset[str]:
+    from nsplan.policy.heldout import shipped_training_subproblem_hashes
+
+    return shipped_training_subproblem_hashes(domain, n)
+
+
 def _model(config: str, threads: int) -> Any:
     from nsplan.llm import make_model
 
@@ -76,6 +125,7 @@ def _model(config: str, threads: int) -> Any:
 
 def run_sub(args: argparse.Namespace, config: str) -> None:
     from nsplan.mcts import MCTSPlanner
+    from nsplan.model import content_hash
     from nsplan.pipeline.examples import planning_examples
     from nsplan.planners import Budget
     from nsplan.policy.data import load_generated, subproblems
@@ -85,10 +135,17 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
     done = _done(args.out)
     for domain in args.domains:
         for n in args.sizes:
-            for index in range(args.problems):
+            trained_subs = _trained_subs(domain, n)
+            seen: set[str] = set()
+            for index, digest in _selected(args, domain, n):
                 task = load_generated(domain, n, 0, index)
-                subs = subproblems(task, Budget(time_s=60))[: args.max_subs]
-                for part, (sub, witness) in enumerate(subs):
+                subs = []  # the first --max-subs sub-problems not trained on, each once
+                for sub, witness in subproblems(task, Budget(time_s=60)):
+                    sub_digest = content_hash(sub.domain_name, sub.init, sub.goal)
+                    if sub_digest not in trained_subs and sub_digest not in seen:
+                        seen.add(sub_digest)
+                        subs.append((sub, witness, sub_digest))
+                for part, (sub, witness, sub_digest) in enumerate(subs[: args.max_subs]):
                     key = f"sub/{config}/{domain}/{n}/{index}/{part}"
                     if key in done:
                         continue
@@ -98,6 +155,7 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
                         ns=args.ns,
                         constrain=constrain,
                         resample_rounds=0,
+                        temperature=args.temperature,
                         fallback=None,
                         seed=0,
                     )
@@ -111,7 +169,10 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
                         "domain": domain,
                         "n": n,
                         "index": index,
+                        "problem_hash": digest,
+                        "sub_hash": sub_digest,
                         "part": part,
+                        "temperature": args.temperature,
                         "witness_length": len(witness),
                         "applicable_share": result.stats.get("applicable_share", 0.0),
                         "checked": result.stats.get("checked_actions", 0),
@@ -137,7 +198,7 @@ def run_problem(args: argparse.Namespace, config: str) -> None:
     for method in args.methods:
         for domain in args.domains:
             for n in args.sizes:
-                for index in range(args.problems):
+                for index, digest in _selected(args, domain, n):
                     key = f"problem/{config}/{method}/{domain}/{n}/{index}"
                     if key in done:
                         continue
@@ -152,6 +213,7 @@ def run_problem(args: argparse.Namespace, config: str) -> None:
                         "domain": domain,
                         "n": n,
                         "index": index,
+                        "problem_hash": digest,
                     }
                     if method == "decompose":
                         dec = LLMDecomposer(model, constrain=constrain == "grammar").decompose(
@@ -165,6 +227,7 @@ def run_problem(args: argparse.Namespace, config: str) -> None:
                             spec += f":grammar={'true' if constrain == 'grammar' else 'false'}"
                         else:
                             spec += f",constrain={constrain}{args.mcts_extra}"
+                        record["spec"] = spec
                         planner = make_method(spec, model=model, seed=0)
                         result = planner.solve(task, budget)
                         record["pure"] = result.status.solved
@@ -179,53 +242,111 @@ def _share(values: list[float]) -> str:
     return f"{sum(values) / len(values):.2f}" if values else "-"
 
 
+def _distinct(rows: list[dict[str, Any]], field: str) -> tuple[list[dict[str, Any]], bool]:
+    """Keep one row per content hash; tell whether some rows carry none (older files)."""
+    seen: set[str] = set()
+    out = []
+    unchecked = False
+    for r in rows:
+        digest = r.get(field)
+        if digest is None:
+            unchecked = True
+            digest = f"unchecked:{r['key']}"
+        if digest not in seen:
+            seen.add(digest)
+            out.append(r)
+    return out, unchecked
+
+
+_UNCHECKED = (
+    "\n`*`: rows without a content hash, recorded before the held-out selection: they may "
+    "repeat a problem or be one the adapter was trained on."
+)
+
+
 def summary(paths: list[Path], parts: int | None = None) -> str:
-    """Return the Markdown tables of results files (sub-problems ``part < parts`` only)."""
+    """Return the Markdown tables of results files (sub-problems ``part < parts`` only).
+
+    Each cell counts distinct problems (by content hash), so a problem generated twice or
+    run twice counts once.
+    """
     rows = [
         json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()
     ]
     if parts is not None:
         rows = [r for r in rows if r["level"] != "sub" or r["part"] < parts]
     out = []
+    any_unchecked = False
+    selection = {(r["domain"], r["n"]): r for r in rows if r["level"] == "selection"}
+    if selection:
+        out.append("| domain | n | held-out problems wanted | distinct held-out found |")
+        out.append("|---|---|---|---|")
+        for (domain, n), r in sorted(selection.items()):
+            out.append(
+                f"| {domain} | {n} | {r['wanted']} | {r['found']} "
+                f"(first {r['scanned']} indices of seed 0) |"
+            )
     sub: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["level"] == "sub":
             sub[(r["config"], r["domain"], r["n"])].append(r)
     if sub:
+        if out:
+            out.append("")
         out.append(
             "| config | domain | n | sub-problems | applicable share | tree holds a "
             "solution | pure MCTS success |"
         )
         out.append("|---|---|---|---|---|---|---|")
-        for (config, domain, n), rs in sorted(sub.items()):
+        for (config, domain, n), all_rs in sorted(sub.items()):
+            rs, unchecked = _distinct(all_rs, "sub_hash")
+            any_unchecked |= unchecked
+            mark = "*" if unchecked else ""
             checked = sum(r["checked"] for r in rs)
             accepted = sum(r["applicable_share"] * r["checked"] for r in rs)
             share = f"{accepted / checked:.2f} ({round(accepted)}/{checked})" if checked else "-"
             trees = sum(r["tree_solution"] for r in rs)
             pure = sum(r["pure"] for r in rs)
             out.append(
-                f"| {config} | {domain} | {n} | {len(rs)} | {share} | "
+                f"| {config} | {domain} | {n} | {len(rs)}{mark} | {share} | "
                 f"{trees}/{len(rs)} | {pure}/{len(rs)} |"
             )
-    prob: dict[tuple[str, str, str], dict[int, list[bool]]] = defaultdict(lambda: defaultdict(list))
+    prob: dict[tuple[str, str, str], dict[int, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
     for r in rows:
         if r["level"] == "problem":
-            prob[(r["config"], r["method"], r["domain"])][r["n"]].append(bool(r["pure"]))
+            prob[(r["config"], r["method"], r["domain"])][r["n"]].append(r)
     if prob:
         sizes = sorted({n for v in prob.values() for n in v})
-        out.append("")
+        if out:
+            out.append("")
         out.append(
             "| config | method | domain | " + " | ".join(f"n={n}" for n in sizes) + " | all |"
         )
         out.append("|---|---|---|" + "---|" * (len(sizes) + 1))
         for (config, method, domain), by_n in sorted(prob.items()):
-            cells = [f"{sum(by_n[n])}/{len(by_n[n])}" if by_n.get(n) else "-" for n in sizes]
-            total = [x for v in by_n.values() for x in v]
+            cells = []
+            wins = total = 0
+            marked = False
+            for n in sizes:
+                rs, unchecked = _distinct(by_n.get(n, []), "problem_hash")
+                marked |= unchecked
+                found = selection.get((domain, n), {}).get("found")
+                if not rs:
+                    cells.append("0/0" if found == 0 else "-")
+                    continue
+                won = sum(bool(r["pure"]) for r in rs)
+                wins, total = wins + won, total + len(rs)
+                cells.append(f"{won}/{len(rs)}{'*' if unchecked else ''}")
+            any_unchecked |= marked
             out.append(
                 f"| {config} | {method} | {domain} | "
                 + " | ".join(cells)
-                + f" | {sum(total)}/{len(total)} |"
+                + f" | {wins}/{total}{'*' if marked else ''} |"
             )
+    if any_unchecked:
+        out.append(_UNCHECKED)
     return "\n".join(out)
 
 
@@ -237,14 +358,16 @@ def main(argv: list[str]) -> int:
     p.add_argument("--domains", default=",".join(DOMAINS))
     p.add_argument("--sizes", default="2-6")
     p.add_argument("--problems", type=int, default=1, help="held-out problems per size")
+    p.add_argument("--scan", type=int, default=200, help="seed-0 indices to look through")
     p.add_argument("--max-subs", type=int, default=4, help="sub-problems per problem")
     p.add_argument("--ns", type=int, default=5)
+    p.add_argument("--temperature", type=float, default=0.7, help="sub level: sampling")
     p.add_argument("--time-limit", type=float, default=300.0)
     p.add_argument(
         "--mcts",
-        default="",
+        default=NSPLAN_MCTS,
         metavar="K=V,...",
-        help="extra MCTS method parameters, e.g. temperature=0.3,resample_rounds=3",
+        help=f"MCTS method parameters (default {NSPLAN_MCTS}; '' for the method's defaults)",
     )
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/policy.jsonl"))
@@ -267,6 +390,9 @@ def main(argv: list[str]) -> int:
     args.sizes = parse_n_range(args.sizes, "--sizes")
     args.methods = args.methods.split(",")
     args.mcts_extra = f",{args.mcts}" if args.mcts else ""
+    from nsplan.policy.heldout import shipped_training_hashes
+
+    args.trained = shipped_training_hashes()
     for config in args.configs.split(","):
         (run_sub if args.level == "sub" else run_problem)(args, config)
     print(summary([args.out]))

@@ -1,4 +1,4 @@
-"""Training data for the offline policy: deterministic, held-out seeds, validating targets."""
+"""Training data for the offline policy: deterministic, held out by content, validating targets."""
 
 from __future__ import annotations
 
@@ -11,25 +11,36 @@ import pytest
 
 from nsplan.errors import ConfigError
 from nsplan.mcts.sampling import parse_samples, plan_prompt
-from nsplan.model import Plan, validate
+from nsplan.model import Plan, content_hash, problem_hash, validate
 from nsplan.planners import Budget
 from nsplan.policy.data import (
     POLICY_PROMPT,
     TRAIN_SEED_BASE,
+    Skipped,
+    TrainingExample,
     examples_for_problem,
     generate_examples,
+    generate_problem_examples,
     load_generated,
+    problem_examples,
     read_examples,
     subproblems,
     training_items,
     write_examples,
 )
+from nsplan.policy.heldout import (
+    HeldOut,
+    distinct_heldout,
+    evaluation_heldout,
+    shipped_training_hashes,
+    shipped_training_items,
+)
 from nsplan.policy.train import _batches, _stream
 
 
 def test_examples_are_deterministic_and_in_the_planner_prompt() -> None:
-    first = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0)
-    second = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0)
+    first = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None)
+    second = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None)
     assert [e.to_record() for e in first] == [e.to_record() for e in second]
     assert {e.task for e in first} == {"plan", "decompose", "formulate"}
     task = load_generated("blocksworld-new", 3, TRAIN_SEED_BASE, 0)
@@ -54,27 +65,74 @@ def test_every_plan_target_validates_on_its_sub_problem(domain: str) -> None:
         assert report.valid
         state = report.final_state
     assert all(lit.holds(state) for lit in task.goal)
-    for ex in examples_for_problem(domain, 2, TRAIN_SEED_BASE + 1, 3, ("plan",)):
+    for ex in examples_for_problem(domain, 2, TRAIN_SEED_BASE + 1, 3, ("plan",), heldout=None):
         steps = ex.target.splitlines()
         assert all(s.startswith("(") and s.endswith(")") for s in steps)
         assert Plan.of(steps).steps  # the target reads back as a plan
 
 
-def test_training_seeds_are_disjoint_from_the_sweeps() -> None:
+def test_training_items_refuse_the_evaluation_seed() -> None:
     with pytest.raises(ConfigError, match="seed 0 is the sweep"):
         training_items({"gripper-new": 1}, [2], 0, seed=0)
     items = training_items({"gripper-new": 150, "blocksworld-new": 1}, [2, 3], 2)
-    assert all(seed >= TRAIN_SEED_BASE for _, _, seed, _, _ in items)
     assert ("gripper-new", 2, TRAIN_SEED_BASE + 1, 49, ("plan",)) in items  # k = 149
     assert items[-1][-1] == ("decompose", "formulate")
     with pytest.raises(ConfigError, match="unknown"):
         training_items({"no-such-domain": 1}, [2], 0)
 
 
+def _content_of(ex: TrainingExample) -> str:
+    """Recompute an example's (sub-)problem hash from where it came from, not from its record."""
+    task = load_generated(ex.domain, ex.n, ex.seed, ex.index)
+    if ex.task != "plan" or ex.part < 0:
+        return problem_hash(task)
+    sub, _ = subproblems(task, Budget(time_s=30))[ex.part]
+    return content_hash(sub.domain_name, sub.init, sub.goal)
+
+
+def test_no_evaluation_problem_or_sub_problem_is_trained_on() -> None:
+    """Held out by content: a seed-1000 copy of a seed-0 problem is left out, and counted.
+
+    Blocksworld-new at n = 2 has two problems in all, so its training problems are all
+    evaluation problems; Gripper-new's are not, and their sub-problems are checked against
+    the evaluation's sub-problems (computed for n = 2 only, to stay fast).
+    """
+    heldout = evaluation_heldout(sub_sizes=[2], sub_domains=["blocksworld-new", "gripper-new"])
+    assert heldout.sub_sizes == (2,) and heldout.subproblems
+    items = training_items({"blocksworld-new": 3, "gripper-new": 2}, [2], 1)
+    made = list(generate_problem_examples(items, heldout))
+    skipped = sum((m.skipped for m in made), Skipped())
+    examples = [ex for m in made for ex in m.examples]
+    assert skipped.problems >= 3  # every Blocksworld-new one: the exclusion did something
+    assert not [ex for ex in examples if ex.domain == "blocksworld-new"]
+    assert any(ex.domain == "gripper-new" for ex in examples)
+    trained = {_content_of(ex) for ex in examples}
+    assert trained == {ex.content for ex in examples}  # each record names its own content
+    assert not trained & heldout.problems
+    assert not trained & heldout.subproblems
+    # Without the held-out set the same items do train on evaluation problems.
+    unguarded = generate_examples(items, None)
+    assert {ex.content for ex in unguarded} & heldout.problems
+
+
+def test_a_held_out_sub_problem_drops_only_its_plan_example() -> None:
+    task = load_generated("gripper-new", 2, TRAIN_SEED_BASE, 0)
+    subs = subproblems(task, Budget(time_s=30))
+    assert len(subs) >= 2
+    first = content_hash(task.domain_name, subs[0][0].init, subs[0][0].goal)
+    heldout = HeldOut(problems=frozenset(), subproblems=frozenset({first}), sub_sizes=(2,))
+    made = problem_examples("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=heldout)
+    free = problem_examples("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None)
+    assert made.skipped == Skipped(subproblems=1)
+    assert [ex.part for ex in made.examples] == [ex.part for ex in free.examples if ex.part != 0]
+    assert first not in {ex.content for ex in made.examples}
+    assert made.problem == problem_hash(task)
+
+
 def test_written_examples_read_back_with_the_same_hash(tmp_path: Path) -> None:
     items = training_items({"gripper-new": 1}, [2], 0)
-    count, digest = write_examples(tmp_path / "a.jsonl", generate_examples(items))
-    again, digest2 = write_examples(tmp_path / "b.jsonl", generate_examples(items, jobs=2))
+    count, digest = write_examples(tmp_path / "a.jsonl", generate_examples(items, None))
+    again, digest2 = write_examples(tmp_path / "b.jsonl", generate_examples(items, None, jobs=2))
     assert count == again > 0 and digest == digest2
     back = read_examples(tmp_path / "a.jsonl")
     assert [e.to_record() for e in back] == [
@@ -109,7 +167,7 @@ def test_policy_data_command_writes_examples(tmp_path: Path) -> None:
         "--out",
         str(out),
         "--domains",
-        "gripper-new",
+        "gripper-new,blocksworld-new",
         "--problems",
         "1",
         "--sizes",
@@ -120,7 +178,13 @@ def test_policy_data_command_writes_examples(tmp_path: Path) -> None:
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     record = json.loads(done.stdout)
-    assert record["examples"] == len(out.read_text().splitlines()) > 0
+    lines = out.read_text().splitlines()
+    assert record["examples"] == len(lines) > 0
+    # Blocksworld-new's n = 2 problem is an evaluation problem: skipped, and said so.
+    assert record["skipped"] == {"problems": 1, "subproblems": 0}
+    assert "held out: 1 training problem" in done.stderr
+    assert {json.loads(line)["domain"] for line in lines} == {"gripper-new"}
+    assert record["heldout"]["sub_sizes"] == [2] and record["heldout"]["subproblems"] > 0
     bad = subprocess.run(cmd[:-6] + ["--problems", "x"], capture_output=True, text=True)
     assert bad.returncode == 2 and "integer" in bad.stderr
 
@@ -129,7 +193,7 @@ def test_sampled_target_text_parses_as_the_planner_reads_it() -> None:
     """A reply in the target format is read by the planner's own sample parser, step by step."""
     from nsplan.llm import Completion, FinishReason, Sample, Usage
 
-    ex = examples_for_problem("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",))[0]
+    ex = examples_for_problem("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None)[0]
     task = load_generated("gripper-new", 2, TRAIN_SEED_BASE, 0)
     sub = subproblems(task, Budget(time_s=30))[0][0]
     sample = Sample(0, ex.target, (), FinishReason.STOP)
@@ -168,9 +232,25 @@ def test_policy_commands_name_bad_input(tmp_path: Path) -> None:
 
 def test_interrupted_example_writing_leaves_no_file(tmp_path: Path) -> None:
     def examples():  # type: ignore[no-untyped-def]
-        yield from examples_for_problem("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",))
+        yield from examples_for_problem(
+            "gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None
+        )
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         write_examples(tmp_path / "x.jsonl", examples())
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_evaluation_picks_distinct_problems_the_shipped_adapter_never_saw() -> None:
+    """Blocksworld-new n = 2 has none (both problems trained on); n = 3 has fewer than 30."""
+    trained = shipped_training_hashes()
+    assert len(shipped_training_items()) == 630  # 40 + 40 + 25 problems x sizes 2..7
+    assert distinct_heldout("blocksworld-new", 2, 3, trained) == []
+    picked = distinct_heldout("blocksworld-new", 3, 30, trained)
+    hashes = [h for _, h in picked]
+    assert 0 < len(picked) < 30 and len(set(hashes)) == len(hashes)
+    assert not set(hashes) & trained
+    for index, digest in picked[:3]:
+        assert problem_hash(load_generated("blocksworld-new", 3, 0, index)) == digest
+    assert [i for i, _ in distinct_heldout("gripper-new", 8, 3, trained)] == [0, 1, 2]

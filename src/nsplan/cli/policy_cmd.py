@@ -7,14 +7,21 @@ import json
 import shlex
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
 from nsplan.errors import ConfigError
+from nsplan.policy.heldout import (
+    SHIPPED_PROBLEMS,
+    SHIPPED_SECONDARY,
+    SHIPPED_SEED,
+    SHIPPED_SIZES,
+)
 
 #: Problems per size for the plan task, per domain, of the shipped adapter's training set.
-DEFAULT_PROBLEMS = {"blocksworld-new": 40, "gripper-new": 40, "barman-new": 25}
+DEFAULT_PROBLEMS = dict(SHIPPED_PROBLEMS)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -70,14 +77,18 @@ def _data_options(p: argparse.ArgumentParser) -> None:
         + ",".join(f"{d}={k}" for d, k in DEFAULT_PROBLEMS.items())
         + ")",
     )
-    p.add_argument("--sizes", default="2-7", help="sizes n: LO-HI, LO..HI or a comma list")
+    p.add_argument(
+        "--sizes",
+        default=f"{SHIPPED_SIZES[0]}-{SHIPPED_SIZES[-1]}",
+        help="sizes n: LO-HI, LO..HI or a comma list",
+    )
     p.add_argument(
         "--secondary",
         type=int,
-        default=8,
+        default=SHIPPED_SECONDARY,
         help="problems per size for subgoals and formulation examples",
     )
-    p.add_argument("--seed", type=int, default=1000, help="first training seed (>= 1000)")
+    p.add_argument("--seed", type=int, default=SHIPPED_SEED, help="first training seed (>= 1000)")
     p.add_argument("--jobs", type=int, default=1, help="processes making examples")
 
 
@@ -109,14 +120,52 @@ def _count(text: str) -> int:
 
 def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, Any]:
     from nsplan.bench.config import parse_n_range
-    from nsplan.policy.data import generate_examples, training_items, write_examples
+    from nsplan.policy.data import (
+        Skipped,
+        TrainingExample,
+        generate_problem_examples,
+        training_items,
+        write_examples,
+    )
+    from nsplan.policy.heldout import EVAL_COUNT, EVAL_DOMAINS, evaluation_heldout
 
     sizes = parse_n_range(args.sizes, "--sizes")
-    items = training_items(_problems(args), sizes, args.secondary, seed=args.seed)
+    problems = _problems(args)
+    items = training_items(problems, sizes, args.secondary, seed=args.seed)
+    sub_domains = [d for d in problems if d in EVAL_DOMAINS]
+    print(
+        f"holding out the evaluation problems and the sub-problems of "
+        f"{EVAL_COUNT} x {len(sub_domains)} domain(s) x {len(sizes)} size(s) ...",
+        file=err,
+    )
+    heldout = evaluation_heldout(sizes, sub_domains, jobs=args.jobs)
     print(f"making examples of {len(items)} problems with {args.jobs} job(s) ...", file=err)
-    count, digest = write_examples(path, generate_examples(items, jobs=args.jobs))
+    skipped = Skipped()
+
+    def examples() -> Iterator[TrainingExample]:
+        nonlocal skipped
+        for made in generate_problem_examples(items, heldout, jobs=args.jobs):
+            skipped += made.skipped
+            yield from made.examples
+
+    count, digest = write_examples(path, examples())
     print(f"{count} examples -> {path} (sha256 {digest[:12]})", file=err)
-    return {"examples": count, "sha256": digest, "problems": len(items)}
+    print(
+        f"held out: {skipped.problems} training problem(s) that are evaluation problems "
+        f"or sub-problems, {skipped.subproblems} sub-problem(s) of other training problems",
+        file=err,
+    )
+    return {
+        "examples": count,
+        "sha256": digest,
+        "problems": len(items),
+        "skipped": skipped.to_record(),
+        "heldout": {
+            "problems": len(heldout.problems),
+            "subproblems": len(heldout.subproblems),
+            "sub_sizes": list(heldout.sub_sizes),
+        },
+    }
 
 
 def run_data(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:

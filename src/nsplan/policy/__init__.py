@@ -1,6 +1,7 @@
 """The offline policy: a LoRA adapter that teaches the embedded model the benchmark domains.
 
 ``data`` makes training examples from the generators (in the prompts the stages send),
+``heldout`` names what they must leave out (the evaluation problems, by content hash),
 ``train`` fine-tunes the embedded SmolLM2 with LoRA on the CPU, ``export`` writes the adapter
 as a GGUF LoRA file for llama.cpp, and ``adapter`` finds the shipped adapter and its identity.
 """
@@ -19,9 +20,17 @@ _WHERE = {
     "shipped_adapter_dir": "adapter",
     "POLICY_PROMPT": "data",
     "TRAIN_SEED_BASE": "data",
+    "ProblemExamples": "data",
+    "Skipped": "data",
     "TrainingExample": "data",
     "examples_for_problem": "data",
     "generate_examples": "data",
+    "generate_problem_examples": "data",
+    "problem_examples": "data",
+    "HeldOut": "heldout",
+    "distinct_heldout": "heldout",
+    "evaluation_heldout": "heldout",
+    "shipped_training_hashes": "heldout",
     "subproblems": "data",
     "training_items": "data",
     "export_gguf_lora": "export",

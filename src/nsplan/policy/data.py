@@ -22,8 +22,13 @@ milliseconds with plans as short as an optimal Fast Downward configuration's, an
 breaking is deterministic, so the same seeds give the same bytes. Every target is
 validated against its task (``nsplan.model.validate``) before it is kept.
 
-Seeds: training problems use seeds from ``TRAIN_SEED_BASE`` up; the sweep and the
-evaluation use seed 0 (``nsplan bench``'s default), so the two never share a problem.
+Held out by content, not by seed: training problems use seeds from ``TRAIN_SEED_BASE`` up
+and the sweep and the evaluation seed 0, but different seeds can generate the same problem
+(Blocksworld-new at n = 2 has two problems in all). So every example carries the content
+hash of its (sub-)problem (``nsplan.model.problem_hash`` / ``content_hash``), and a training
+set is made against a ``HeldOut`` (``nsplan.policy.heldout``): a problem whose hash is held
+out gives no example at all, a sub-problem whose hash is held out gives no plan example, and
+both are counted (``Skipped``).
 """
 
 from __future__ import annotations
@@ -33,23 +38,31 @@ import json
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nsplan.domains import get_domain
 from nsplan.errors import ConfigError
 from nsplan.llm import ChatMessage
 from nsplan.mcts.sampling import plan_prompt
-from nsplan.model import Plan, Task, validate
+from nsplan.model import Plan, Task, content_hash, problem_hash, validate
 from nsplan.planners import Budget, Planner, PlanResult, make_planner
 from nsplan.planners.search import BreadthFirstSearch
 
+if TYPE_CHECKING:
+    from nsplan.policy.heldout import HeldOut
+
 __all__ = [
     "POLICY_PROMPT",
+    "SUBPROBLEM_TIME_S",
     "TASKS",
     "TRAIN_SEED_BASE",
+    "ProblemExamples",
+    "Skipped",
     "TrainingExample",
     "examples_for_problem",
     "generate_examples",
+    "generate_problem_examples",
+    "problem_examples",
     "plan_text",
     "load_generated",
     "read_examples",
@@ -62,8 +75,11 @@ __all__ = [
 POLICY_PROMPT = "plan_policy_v1"
 #: The training tasks, in the order they are generated per problem.
 TASKS = ("plan", "decompose", "formulate")
-#: Training problems use seeds >= this; the sweep and the evaluation use seed 0.
+#: Training problems use seeds >= this; the sweep and the evaluation use seed 0 (which
+#: alone does not keep them apart: see the module docstring).
 TRAIN_SEED_BASE = 1000
+#: The time the pipeline gets to hand out one problem's sub-problems.
+SUBPROBLEM_TIME_S = 30.0
 _BFS_STATES = 5_000
 _WHOLE_MAX_N = 3
 _FD_TIME_S = 5.0
@@ -71,7 +87,11 @@ _FD_TIME_S = 5.0
 
 @dataclass(frozen=True, slots=True)
 class TrainingExample:
-    """One prompt and the reply the policy should give, with where it came from."""
+    """One prompt and the reply the policy should give, with where it came from.
+
+    ``content`` is the content hash of the (sub-)problem the example is about, so a training
+    set can be checked against held-out problems; ``""`` in files written before it existed.
+    """
 
     task: str
     domain: str
@@ -81,6 +101,7 @@ class TrainingExample:
     part: int
     messages: tuple[ChatMessage, ...]
     target: str
+    content: str = ""
 
     @property
     def key(self) -> str:
@@ -98,6 +119,7 @@ class TrainingExample:
             "part": self.part,
             "messages": [{"role": m.role, "content": m.content} for m in self.messages],
             "target": self.target,
+            "content": self.content,
         }
 
     @classmethod
@@ -112,7 +134,34 @@ class TrainingExample:
             part=int(data["part"]),
             messages=tuple(ChatMessage(m["role"], m["content"]) for m in data["messages"]),
             target=str(data["target"]),
+            content=str(data.get("content", "")),
         )
+
+
+@dataclass(frozen=True, slots=True)
+class Skipped:
+    """What a held-out set kept out of a training set."""
+
+    #: Training problems that are held-out problems (or sub-problems): no example at all.
+    problems: int = 0
+    #: Sub-problems of kept training problems that are held out: no plan example.
+    subproblems: int = 0
+
+    def __add__(self, other: Skipped) -> Skipped:
+        return Skipped(self.problems + other.problems, self.subproblems + other.subproblems)
+
+    def to_record(self) -> dict[str, int]:
+        """Return the JSON form."""
+        return {"problems": self.problems, "subproblems": self.subproblems}
+
+
+@dataclass(frozen=True, slots=True)
+class ProblemExamples:
+    """The examples one training problem gave, and what was skipped as held out."""
+
+    problem: str
+    examples: tuple[TrainingExample, ...]
+    skipped: Skipped
 
 
 def plan_text(plan: Plan) -> str:
@@ -183,9 +232,29 @@ def examples_for_problem(
     index: int,
     tasks: Sequence[str] = TASKS,
     *,
-    time_s: float = 30.0,
+    heldout: HeldOut | None,
+    time_s: float = SUBPROBLEM_TIME_S,
 ) -> list[TrainingExample]:
-    """Make the training examples of one generated problem (module docstring)."""
+    """Make the training examples of one generated problem (``problem_examples``)."""
+    made = problem_examples(domain_name, n, seed, index, tasks, heldout=heldout, time_s=time_s)
+    return list(made.examples)
+
+
+def problem_examples(
+    domain_name: str,
+    n: int,
+    seed: int,
+    index: int,
+    tasks: Sequence[str] = TASKS,
+    *,
+    heldout: HeldOut | None,
+    time_s: float = SUBPROBLEM_TIME_S,
+) -> ProblemExamples:
+    """Make the training examples of one generated problem, leaving out what is held out.
+
+    ``heldout`` is required so that no caller makes training data without saying what it
+    keeps out; ``None`` keeps nothing out (for looking at examples, not for training).
+    """
     from nsplan.pddl import parse_problem
     from nsplan.pipeline.agenda import AgendaDecomposer
     from nsplan.pipeline.decompose_llm import decomposition_prompt
@@ -198,23 +267,33 @@ def examples_for_problem(
     domain = get_domain(domain_name)
     problem = domain.generate(n, seed, index)
     task = parse_problem(_parsed_domain(domain_name), problem.problem_pddl)
+    digest = problem_hash(task)
+    if heldout is not None and heldout.holds_content(digest):
+        return ProblemExamples(digest, (), Skipped(problems=1))
     out: list[TrainingExample] = []
+    skipped_subs = 0
 
     def example(
-        kind: str, part: int, messages: Sequence[ChatMessage], target: str
+        kind: str, part: int, messages: Sequence[ChatMessage], target: str, content: str
     ) -> TrainingExample:
-        return TrainingExample(kind, domain_name, n, seed, index, part, tuple(messages), target)
+        return TrainingExample(
+            kind, domain_name, n, seed, index, part, tuple(messages), target, content
+        )
 
     budget = Budget(time_s=time_s)
     if "plan" in tasks:
         for part, (sub, plan) in enumerate(subproblems(task, budget)):
+            sub_digest = content_hash(sub.domain_name, sub.init, sub.goal)
+            if heldout is not None and heldout.holds_content(sub_digest):
+                skipped_subs += 1  # parts keep their numbers: a gap shows what was left out
+                continue
             target = _checked(sub, plan, f"{problem.name} sub-problem {part}")
-            out.append(example("plan", part, _plan_messages(sub), target))
+            out.append(example("plan", part, _plan_messages(sub), target, sub_digest))
         if n <= _WHOLE_MAX_N:
             whole = _shortest(task, BreadthFirstSearch(max_states=_BFS_STATES), budget)
             if whole.status.solved and whole.plan is not None:
                 target = _checked(task, whole.plan, f"{problem.name} whole problem")
-                out.append(example("plan", -1, _plan_messages(task), target))
+                out.append(example("plan", -1, _plan_messages(task), target, digest))
     if "decompose" in tasks:
         dec = AgendaDecomposer().decompose(task, task.init, task.goal, budget)
         if len(dec.subgoals) > 1:
@@ -223,14 +302,15 @@ def examples_for_problem(
                 for i, sg in enumerate(dec.subgoals, start=1)
             ]
             prompt = decomposition_prompt(task, decomposition_example(task))
-            out.append(example("decompose", 0, (ChatMessage("user", prompt),), "\n".join(lines)))
+            asked = (ChatMessage("user", prompt),)
+            out.append(example("decompose", 0, asked, "\n".join(lines), digest))
     if "formulate" in tasks:
         shot = formulation_example(domain.domain_pddl)
         messages = formulation_messages(
             domain.domain_pddl, problem.scene_text, problem.goal_text, shot
         )
-        out.append(example("formulate", 0, messages, problem.problem_pddl.strip()))
-    return out
+        out.append(example("formulate", 0, messages, problem.problem_pddl.strip(), digest))
+    return ProblemExamples(digest, tuple(out), Skipped(subproblems=skipped_subs))
 
 
 def _plan_messages(task: Task) -> tuple[ChatMessage, ...]:
@@ -281,22 +361,33 @@ def training_items(
     return items
 
 
-def _examples_of(item: Item) -> list[TrainingExample]:
+def _examples_of(item: Item, heldout: HeldOut | None) -> ProblemExamples:
     name, n, seed, index, tasks = item
-    return examples_for_problem(name, n, seed, index, tasks)
+    return problem_examples(name, n, seed, index, tasks, heldout=heldout)
 
 
-def generate_examples(items: Sequence[Item], jobs: int = 1) -> Iterator[TrainingExample]:
-    """Yield the examples of ``items`` in item order, made by ``jobs`` processes."""
+def generate_problem_examples(
+    items: Sequence[Item], heldout: HeldOut | None, jobs: int = 1
+) -> Iterator[ProblemExamples]:
+    """Yield each item's examples and skips, in item order, made by ``jobs`` processes."""
     if jobs <= 1:
         for item in items:
-            yield from _examples_of(item)
+            yield _examples_of(item, heldout)
         return
+    import functools
     import multiprocessing
 
+    work = functools.partial(_examples_of, heldout=heldout)
     with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-        for examples in pool.imap(_examples_of, items, chunksize=1):
-            yield from examples
+        yield from pool.imap(work, items, chunksize=1)
+
+
+def generate_examples(
+    items: Sequence[Item], heldout: HeldOut | None, jobs: int = 1
+) -> Iterator[TrainingExample]:
+    """Yield the examples of ``items`` in item order (``generate_problem_examples``)."""
+    for made in generate_problem_examples(items, heldout, jobs):
+        yield from made.examples
 
 
 def write_examples(path: Path, examples: Iterable[TrainingExample]) -> tuple[int, str]:

@@ -1,0 +1,210 @@
+"""What the policy must never be trained on, and what the shipped adapter was trained on.
+
+"Held out" is decided by content (``nsplan.model.problem_hash``), never by seed: generated
+problems of different seeds can be the same problem (Blocksworld-new at n = 2 has only two,
+and at n = 3 twelve of seed 0's 23 distinct problems are also seed 1000's).
+
+The evaluation set is explicit: problems ``0 .. EVAL_COUNT - 1`` of seed ``EVAL_SEED``
+(``nsplan bench``'s default, the paper's 30 per size) of the three paper domains at sizes
+``EVAL_NS`` (the sweep's n = 2..10; Blocksworld-new's sweep starts at 3, but the policy's
+evaluation also runs its n = 2), plus their sub-problems: the (state, subgoal) pairs the
+agenda pipeline hands its subgoal planner (``nsplan.policy.data.subproblems``), hashed with
+``content_hash``. Sub-problems cost seconds per problem at the larger sizes (about an hour
+for all 810 problems on one core), so they are computed for the sizes a training set uses
+only: every fact of a state names objects of its problem, and every object appears in some
+fact, so a sub-problem of size n can only equal a sub-problem of size n.
+
+The shipped adapter's training set is known by its recipe (``SHIPPED_*`` below, the
+``nsplan policy data`` defaults it was made with; its examples file is not in the repo), so
+its problems can be regenerated and their hashes compared with what an evaluation runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+
+__all__ = [
+    "EVAL_COUNT",
+    "EVAL_DOMAINS",
+    "EVAL_NS",
+    "EVAL_SEED",
+    "SHIPPED_PROBLEMS",
+    "SHIPPED_SECONDARY",
+    "SHIPPED_SEED",
+    "SHIPPED_SIZES",
+    "HeldOut",
+    "distinct_heldout",
+    "evaluation_heldout",
+    "evaluation_items",
+    "evaluation_problem_hashes",
+    "shipped_training_items",
+    "shipped_training_hashes",
+    "shipped_training_subproblem_hashes",
+    "subproblem_hashes",
+]
+
+#: The sweep's and the evaluation's seed (``nsplan bench``'s default).
+EVAL_SEED = 0
+#: Problems per domain and size in the evaluation set (the paper's ``PAPER_COUNT``).
+EVAL_COUNT = 30
+#: The paper's three domains.
+EVAL_DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
+#: The sweep's sizes (and Blocksworld-new's n = 2, which the policy's evaluation runs).
+EVAL_NS = tuple(range(2, 11))
+
+#: Plan-task problems per size and domain of the shipped adapter (``nsplan policy data``).
+SHIPPED_PROBLEMS = {"blocksworld-new": 40, "gripper-new": 40, "barman-new": 25}
+#: Its sizes, secondary-task problems per size and first seed.
+SHIPPED_SIZES = tuple(range(2, 8))
+SHIPPED_SECONDARY = 8
+SHIPPED_SEED = 1000
+
+#: One generated problem: domain, size, seed, index (``training_items`` without the tasks).
+Problem = tuple[str, int, int, int]
+
+
+@dataclass(frozen=True, slots=True)
+class HeldOut:
+    """Content hashes training must not contain: whole problems and (state, subgoal) pairs.
+
+    ``sub_sizes`` says for which sizes the sub-problems were computed (module docstring).
+    """
+
+    problems: frozenset[str]
+    subproblems: frozenset[str]
+    sub_sizes: tuple[int, ...]
+
+    def holds_content(self, digest: str) -> bool:
+        """Tell whether a (state, goal) pair with this hash is held out, as problem or sub.
+
+        A training problem can equal an evaluation sub-problem (a reached state and the
+        rest of the goal), so whole problems are checked against both sets too.
+        """
+        return digest in self.problems or digest in self.subproblems
+
+
+def evaluation_items(
+    domains: Sequence[str] = EVAL_DOMAINS, ns: Sequence[int] = EVAL_NS
+) -> list[Problem]:
+    """List the evaluation problems as (domain, n, seed, index)."""
+    return [(d, n, EVAL_SEED, i) for d in domains for n in ns for i in range(EVAL_COUNT)]
+
+
+def _problem_hashes(items: Iterable[Problem]) -> frozenset[str]:
+    from nsplan.model import problem_hash
+    from nsplan.policy.data import load_generated
+
+    return frozenset(problem_hash(load_generated(*item)) for item in items)
+
+
+def evaluation_problem_hashes() -> frozenset[str]:
+    """Return the problem hashes of the whole evaluation set (about 3 s)."""
+    return _problem_hashes(evaluation_items())
+
+
+def _subs_of(item: Problem) -> tuple[str, ...]:
+    from nsplan.model import content_hash
+    from nsplan.planners import Budget
+    from nsplan.policy.data import SUBPROBLEM_TIME_S, load_generated, subproblems
+
+    task = load_generated(*item)
+    return tuple(
+        content_hash(sub.domain_name, sub.init, sub.goal)
+        for sub, _ in subproblems(task, Budget(time_s=SUBPROBLEM_TIME_S))
+    )
+
+
+def subproblem_hashes(items: Sequence[Problem], jobs: int = 1) -> frozenset[str]:
+    """Return the content hashes of the sub-problems of ``items`` (one problem of each hash)."""
+    from nsplan.model import problem_hash
+    from nsplan.policy.data import load_generated
+
+    seen: set[str] = set()
+    distinct = []
+    for item in items:  # equal problems have equal sub-problems: decompose each once
+        digest = problem_hash(load_generated(*item))
+        if digest not in seen:
+            seen.add(digest)
+            distinct.append(item)
+    return frozenset(h for hashes in _map_subs(distinct, jobs) for h in hashes)
+
+
+def _map_subs(items: Sequence[Problem], jobs: int) -> Iterator[tuple[str, ...]]:
+    if jobs <= 1:
+        yield from (_subs_of(item) for item in items)
+        return
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        yield from pool.imap(_subs_of, items, chunksize=1)
+
+
+def evaluation_heldout(
+    sub_sizes: Sequence[int] = (), sub_domains: Sequence[str] = EVAL_DOMAINS, jobs: int = 1
+) -> HeldOut:
+    """Return the evaluation set's hashes, with the sub-problems of some sizes and domains.
+
+    A training set needs the sub-problems of its own sizes and domains only: a sub-problem
+    names its domain and every object of its problem (module docstring).
+    """
+    sizes = tuple(sorted(set(sub_sizes) & set(EVAL_NS)))
+    domains = tuple(d for d in EVAL_DOMAINS if d in sub_domains)
+    items = evaluation_items(domains, sizes)
+    return HeldOut(
+        problems=evaluation_problem_hashes(),
+        subproblems=subproblem_hashes(items, jobs) if items else frozenset(),
+        sub_sizes=sizes,
+    )
+
+
+def shipped_training_items() -> list[Problem]:
+    """List the problems the shipped adapter's examples were made of (domain, n, seed, index).
+
+    Its decomposition and formulation problems are the first ``SHIPPED_SECONDARY`` of each
+    size, a subset of the plan problems, so the plan problems are all of them.
+    """
+    from nsplan.policy.data import training_items
+
+    items = training_items(SHIPPED_PROBLEMS, SHIPPED_SIZES, SHIPPED_SECONDARY, seed=SHIPPED_SEED)
+    return sorted({item[:4] for item in items})
+
+
+def shipped_training_hashes() -> frozenset[str]:
+    """Return the problem hashes of the shipped adapter's training problems (about 2 s)."""
+    return _problem_hashes(shipped_training_items())
+
+
+def shipped_training_subproblem_hashes(domain: str, n: int, jobs: int = 1) -> frozenset[str]:
+    """Return the sub-problem hashes of the shipped adapter's training problems of one size.
+
+    Seconds to minutes per size (Barman-new n = 6: about 25 problems x 6 s), so it is asked
+    for one size at a time, when sub-problems of that size are evaluated.
+    """
+    items = [item for item in shipped_training_items() if item[0] == domain and item[1] == n]
+    return subproblem_hashes(items, jobs) if items else frozenset()
+
+
+def distinct_heldout(
+    domain: str, n: int, count: int, exclude: frozenset[str], *, scan: int = 200
+) -> list[tuple[int, str]]:
+    """Pick the first ``count`` seed-0 problems of distinct content not in ``exclude``.
+
+    Walks indices ``0 .. scan - 1`` and returns (index, problem hash) pairs; fewer than
+    ``count`` when the generator has fewer such problems there (Blocksworld-new at n = 2
+    has two problems in all, both trained on).
+    """
+    from nsplan.model import problem_hash
+    from nsplan.policy.data import load_generated
+
+    seen: set[str] = set()
+    out: list[tuple[int, str]] = []
+    for index in range(scan):
+        if len(out) >= count:
+            break
+        digest = problem_hash(load_generated(domain, n, EVAL_SEED, index))
+        if digest in seen or digest in exclude:
+            continue
+        seen.add(digest)
+        out.append((index, digest))
+    return out
