@@ -172,3 +172,23 @@ def test_plan_summary_says_assisted_not_pure(
         assert main(base) == 1
         out = capsys.readouterr().out
         assert "no valid plan" in out and "pure" not in out
+
+
+def test_lost_runs_still_name_their_problem() -> None:
+    """A run recorded by the parent (timeout, crash) carries the problem's content hash and
+    whether its method plans with the model, so the report counts it like the others."""
+    from nsplan.bench.work import failure_record
+    from nsplan.domains import get_domain
+    from nsplan.model import problem_hash
+    from nsplan.pddl import parse_task
+
+    config = BenchConfig.build(domains="blocksworld-new", ns="2", problems=3, methods="mcts")
+    hashes = set()
+    for item in config.items():
+        record = failure_record(item, "timeout", "killed", "timeout", 1.0)
+        domain = get_domain(item.domain)
+        text = domain.generate(item.n, item.seed, item.index).problem_pddl
+        assert record["problem_hash"] == problem_hash(parse_task(domain.domain_pddl, text))
+        assert record["plans_with_model"] is True and record["method_params"]["ns"] == 5
+        hashes.add(record["problem_hash"])
+    assert len(hashes) == 2  # Blocksworld-new n = 2 has two problems in all

@@ -118,6 +118,20 @@ def _base(item: WorkItem) -> dict[str, Any]:
     }
 
 
+def _problem_hash(item: WorkItem) -> str | None:
+    """Hash the item's problem (a few ms), so that a lost run still names what it planned."""
+    from nsplan.domains import get_domain
+    from nsplan.model import problem_hash
+    from nsplan.pddl import parse_task
+
+    try:
+        domain = get_domain(item.domain)
+        problem = domain.generate(item.n, item.seed, item.index)
+        return problem_hash(parse_task(domain.domain_pddl, problem.problem_pddl))
+    except Exception:  # the record says the run was lost; a missing hash is no second error
+        return None
+
+
 def failure_record(
     item: WorkItem, stage: str, reason: str, status: str, time_total_s: float
 ) -> dict[str, Any]:
@@ -130,7 +144,7 @@ def failure_record(
         **_base(item),
         "method_params": dict(resolved.params) if resolved is not None else None,
         "plans_with_model": resolved.plans_with_model if resolved is not None else None,
-        "problem_hash": None,
+        "problem_hash": _problem_hash(item),
         "success": False,
         "pure_success": False,
         "assisted_success": False,
