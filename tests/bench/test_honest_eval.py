@@ -192,3 +192,30 @@ def test_lost_runs_still_name_their_problem() -> None:
         assert record["plans_with_model"] is True and record["method_params"]["ns"] == 5
         hashes.add(record["problem_hash"])
     assert len(hashes) == 2  # Blocksworld-new n = 2 has two problems in all
+
+
+@pytest.mark.slow
+def test_a_runs_time_limit_bounds_its_model_calls(tmp_path: Path) -> None:
+    """A model that stalls 6 s is cut at the run's 2 s limit inside the worker: the record
+    comes from the worker, well before the stall ends (it used to wait the stall out)."""
+    run_dir = tmp_path / "run"
+    with StubServer(Behaviour(reply=GARBAGE, delay_s=6.0)) as server:
+        spec = f"openai:stub-model?base_url={server.url}&retries=0"
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setenv("OPENAI_API_KEY", "test-key")
+            config = BenchConfig.build(
+                domains="gripper-new",
+                ns="2",
+                problems=1,
+                methods="cot",
+                llm=spec,
+                time_limit_s=2.0,
+                cache_mode="off",
+            )
+            from nsplan.bench import LocalExecutor, run_sweep
+
+            run_sweep(config, run_dir, LocalExecutor(jobs=1))
+    (record,) = read_records(run_dir / "results.jsonl")
+    assert record["success"] is False
+    assert record["failure_stage"] not in ("timeout", "worker"), record  # not killed
+    assert record["time_total_s"] < 4.5, record["time_total_s"]

@@ -28,7 +28,15 @@ from nsplan.bench.methods import build_planner, resolve
 from nsplan.llm import UsageLedger
 
 if TYPE_CHECKING:
-    from nsplan.llm import LanguageModel, StageUsage
+    from nsplan.llm import (
+        Completion,
+        Deadline,
+        LanguageModel,
+        LLMRequest,
+        ModelIdentity,
+        ModelInfo,
+        StageUsage,
+    )
     from nsplan.model import Domain
     from nsplan.pipeline.methods import ResolvedMethod
     from nsplan.planners import Planner
@@ -44,13 +52,48 @@ _STAGE_STATS = {
 _SOLVED_BY = ("model", "symbolic", "fallback", "resplit")
 
 
+class _ItemDeadline:
+    """A worker's model, bounded by the deadline of the item it runs (set per item).
+
+    The planners are built once per worker around one model, while each item has its own
+    time limit: the limit reaches every model call through this wrapper, so an embedded
+    generation past it is stopped (a time-cut sample) instead of running until the worker
+    is killed.
+    """
+
+    def __init__(self, model: LanguageModel) -> None:
+        self._model = model
+        self.deadline: Deadline | None = None
+
+    @property
+    def identity(self) -> ModelIdentity:
+        """Return the wrapped model's identity."""
+        return self._model.identity
+
+    def complete(self, request: LLMRequest) -> Completion:
+        """Forward the request with the item's deadline."""
+        if self.deadline is None:
+            return self._model.complete(request)
+        from nsplan.llm import WatchedModel
+
+        return WatchedModel(self._model, deadline=self.deadline).complete(request)
+
+    def info(self) -> ModelInfo:
+        """Describe the wrapped model."""
+        return self._model.info()
+
+    def close(self) -> None:
+        """Close the wrapped model."""
+        self._model.close()
+
+
 @dataclass
 class WorkContext:
     """What one worker keeps between items: the model and the planners, built on first use."""
 
     clock: Callable[[], float] = time.perf_counter
     ledger: UsageLedger = field(default_factory=UsageLedger)
-    _model: LanguageModel | None = None
+    _model: _ItemDeadline | None = None
     _model_spec: tuple[str | None, str | None, str] | None = None
     _planners: dict[str, Planner] = field(default_factory=dict)
     _domains: dict[str, Domain] = field(default_factory=dict)
@@ -83,9 +126,16 @@ class WorkContext:
             model = make_model(item.llm)
             if item.cache is not None and item.cache_mode != "off":
                 model = CachedModel(model, LLMCache(item.cache), CacheMode(item.cache_mode))
-            self._model, self._model_spec = model, spec
+            self._model, self._model_spec = _ItemDeadline(model), spec
             self._planners.clear()
         return self._model
+
+    def set_deadline(self, time_s: float | None) -> None:
+        """Bound every model call from now by ``time_s`` seconds (None: no bound)."""
+        if self._model is not None:
+            from nsplan.llm import Deadline
+
+            self._model.deadline = Deadline.after(time_s) if time_s is not None else None
 
     def planner(self, item: WorkItem) -> Planner:
         """Return the planner of the item's method, built once per worker."""
@@ -221,7 +271,11 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         model = ctx.model(item)
         identity = model.identity.to_record() if model is not None else None
         budget = Budget(time_s=item.time_limit_s, memory_mb=item.memory_mb)
-        result = planner.solve(task, budget)
+        ctx.set_deadline(item.time_limit_s)
+        try:
+            result = planner.solve(task, budget)
+        finally:
+            ctx.set_deadline(None)
     except Exception as exc:  # a record says what went wrong; the sweep goes on
         tail = traceback.format_exc(limit=-4)
         record = failure_record(
