@@ -25,18 +25,10 @@ from typing import TYPE_CHECKING, Any
 from nsplan import __version__
 from nsplan.bench.config import WorkItem
 from nsplan.bench.methods import build_planner, resolve
-from nsplan.llm import UsageLedger
+from nsplan.llm import UsageLedger, WatchedModel
 
 if TYPE_CHECKING:
-    from nsplan.llm import (
-        Completion,
-        Deadline,
-        LanguageModel,
-        LLMRequest,
-        ModelIdentity,
-        ModelInfo,
-        StageUsage,
-    )
+    from nsplan.llm import LanguageModel, StageUsage
     from nsplan.model import Domain
     from nsplan.pipeline.methods import ResolvedMethod
     from nsplan.planners import Planner
@@ -52,48 +44,15 @@ _STAGE_STATS = {
 _SOLVED_BY = ("model", "symbolic", "fallback", "resplit")
 
 
-class _ItemDeadline:
-    """A worker's model, bounded by the deadline of the item it runs (set per item).
-
-    The planners are built once per worker around one model, while each item has its own
-    time limit: the limit reaches every model call through this wrapper, so an embedded
-    generation past it is stopped (a time-cut sample) instead of running until the worker
-    is killed.
-    """
-
-    def __init__(self, model: LanguageModel) -> None:
-        self._model = model
-        self.deadline: Deadline | None = None
-
-    @property
-    def identity(self) -> ModelIdentity:
-        """Return the wrapped model's identity."""
-        return self._model.identity
-
-    def complete(self, request: LLMRequest) -> Completion:
-        """Forward the request with the item's deadline."""
-        if self.deadline is None:
-            return self._model.complete(request)
-        from nsplan.llm import WatchedModel
-
-        return WatchedModel(self._model, deadline=self.deadline).complete(request)
-
-    def info(self) -> ModelInfo:
-        """Describe the wrapped model."""
-        return self._model.info()
-
-    def close(self) -> None:
-        """Close the wrapped model."""
-        self._model.close()
-
-
 @dataclass
 class WorkContext:
     """What one worker keeps between items: the model and the planners, built on first use."""
 
     clock: Callable[[], float] = time.perf_counter
     ledger: UsageLedger = field(default_factory=UsageLedger)
-    _model: _ItemDeadline | None = None
+    #: The worker's model with the deadline of the item it runs (set per item), so that a
+    #: generation past an item's limit is stopped, not run until the worker is killed.
+    _model: WatchedModel | None = None
     _model_spec: tuple[str | None, str | None, str] | None = None
     _planners: dict[str, Planner] = field(default_factory=dict)
     _domains: dict[str, Domain] = field(default_factory=dict)
@@ -126,7 +85,7 @@ class WorkContext:
             model = make_model(item.llm)
             if item.cache is not None and item.cache_mode != "off":
                 model = CachedModel(model, LLMCache(item.cache), CacheMode(item.cache_mode))
-            self._model, self._model_spec = _ItemDeadline(model), spec
+            self._model, self._model_spec = WatchedModel(model), spec
             self._planners.clear()
         return self._model
 

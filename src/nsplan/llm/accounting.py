@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from nsplan.errors import ConfigError
-from nsplan.llm.backend import LanguageModel
-from nsplan.llm.types import Completion, LLMRequest, ModelIdentity, ModelInfo
+from nsplan.llm.backend import LanguageModel, ModelWrapper
+from nsplan.llm.types import Completion, LLMRequest
 
 __all__ = ["MeteredModel", "StageUsage", "UsageLedger"]
 
@@ -119,18 +119,13 @@ class UsageLedger:
         return MeteredModel(model, self, stage)
 
 
-class MeteredModel:
+class MeteredModel(ModelWrapper):
     """A LanguageModel that books every call it forwards to a ledger stage."""
 
     def __init__(self, model: LanguageModel, ledger: UsageLedger, stage: str) -> None:
-        self._model = model
+        super().__init__(model)
         self._ledger = ledger
         self._stage = stage
-
-    @property
-    def identity(self) -> ModelIdentity:
-        """Return the wrapped model's identity."""
-        return self._model.identity
 
     @property
     def stage(self) -> str:
@@ -147,11 +142,3 @@ class MeteredModel:
         completion = self._model.complete(request)
         self._ledger.record(self._stage, completion)
         return completion
-
-    def info(self) -> ModelInfo:
-        """Describe the wrapped model."""
-        return self._model.info()
-
-    def close(self) -> None:
-        """Close the wrapped model (shared wrappers may close it more than once)."""
-        self._model.close()

@@ -6,7 +6,7 @@ from typing import Protocol, runtime_checkable
 
 from nsplan.llm.types import Completion, LLMRequest, ModelIdentity, ModelInfo
 
-__all__ = ["LanguageModel"]
+__all__ = ["LanguageModel", "ModelWrapper"]
 
 
 @runtime_checkable
@@ -33,3 +33,29 @@ class LanguageModel(Protocol):
     def close(self) -> None:
         """Release the model or connection; later calls may reload it."""
         ...
+
+
+class ModelWrapper:
+    """The base of the wrappers around a model (cache, meter, deadline): everything but
+    ``complete`` goes to the wrapped model, so each wrapper says only what it adds."""
+
+    def __init__(self, model: LanguageModel) -> None:
+        self._model = model
+
+    @property
+    def identity(self) -> ModelIdentity:
+        """Return the wrapped model's identity."""
+        return self._model.identity
+
+    @property
+    def inner(self) -> LanguageModel:
+        """Return the wrapped model."""
+        return self._model
+
+    def info(self) -> ModelInfo:
+        """Describe the wrapped model (this may load it)."""
+        return self._model.info()
+
+    def close(self) -> None:
+        """Close the wrapped model (shared wrappers may close it more than once)."""
+        self._model.close()

@@ -13,14 +13,12 @@ from collections.abc import Callable
 from enum import StrEnum
 
 from nsplan.errors import CacheMissError, ConfigError, LLMResponseError
-from nsplan.llm.backend import LanguageModel
+from nsplan.llm.backend import LanguageModel, ModelWrapper
 from nsplan.llm.cache_keys import request_key, sample_key
 from nsplan.llm.cache_store import LLMCache
 from nsplan.llm.types import (
     Completion,
     LLMRequest,
-    ModelIdentity,
-    ModelInfo,
     Usage,
     merge_fallbacks,
 )
@@ -45,7 +43,7 @@ class CacheMode(StrEnum):
             raise ConfigError(f"cache mode must be one of {names}, not {value!r}") from None
 
 
-class CachedModel:
+class CachedModel(ModelWrapper):
     """A LanguageModel that answers from an LLMCache and calls the wrapped model for misses.
 
     The wrapped model is only touched on a miss (or by ``info``), so a fully cached run never
@@ -69,20 +67,10 @@ class CachedModel:
                 f"cache mode rw needs a writable cache, but {cache.path} was opened read-only: "
                 "use --cache-mode replay, or pass a writable --cache path"
             )
-        self._model = model
+        super().__init__(model)
         self._cache = cache
         self._mode = mode
         self._clock = clock
-
-    @property
-    def identity(self) -> ModelIdentity:
-        """Return the wrapped model's identity."""
-        return self._model.identity
-
-    @property
-    def inner(self) -> LanguageModel:
-        """Return the wrapped model."""
-        return self._model
 
     @property
     def mode(self) -> CacheMode:
@@ -93,10 +81,6 @@ class CachedModel:
     def cache(self) -> LLMCache | None:
         """Return the cache (None when the mode is off)."""
         return self._cache
-
-    def info(self) -> ModelInfo:
-        """Describe the wrapped model (this loads it)."""
-        return self._model.info()
 
     def close(self) -> None:
         """Close the wrapped model and the cache."""

@@ -15,8 +15,9 @@ progress and, once the deadline passes, returns True; xllamacpp then drops the s
 llama.cpp cancels the generation, so the slot is free at once. The prompt is read in batches
 of ``_PROMPT_BATCH`` tokens, so a long prompt can be stopped between batches too (measured on
 one thread of a busy 2-core machine: 1 to 2.5 s per batch of SmolLM2, and a 1462-token prompt
-read no slower than in one batch of 2048). A streamed reply carries no log-probability for the end-of-turn token and may split
-tokens differently at a stop string; text and finish reason are the same as unstreamed.
+read no slower than in one batch of 2048). A streamed reply carries no log-probability for
+the end-of-turn token and may split tokens differently at a stop string; text and finish
+reason are the same as unstreamed.
 """
 
 from __future__ import annotations

@@ -9,24 +9,23 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from nsplan.llm.backend import LanguageModel
+from nsplan.llm.backend import LanguageModel, ModelWrapper
 from nsplan.llm.types import (
     Completion,
     Deadline,
     LLMRequest,
-    ModelIdentity,
-    ModelInfo,
     ProgressCallback,
 )
 
 __all__ = ["WatchedModel"]
 
 
-class WatchedModel:
+class WatchedModel(ModelWrapper):
     """A LanguageModel whose requests get ``deadline`` and ``progress`` unless they have them.
 
     A request's own deadline is kept when it is earlier (a stage may have a tighter one); its
-    own progress callback is kept as it is.
+    own progress callback is kept as it is. ``deadline`` may be set again between runs (a
+    sweep worker runs one item after another with one model).
     """
 
     def __init__(
@@ -36,24 +35,18 @@ class WatchedModel:
         deadline: Deadline | None = None,
         progress: ProgressCallback | None = None,
     ) -> None:
-        self._model = model
+        super().__init__(model)
         self._deadline = deadline
         self._progress = progress
-
-    @property
-    def identity(self) -> ModelIdentity:
-        """Return the wrapped model's identity."""
-        return self._model.identity
-
-    @property
-    def inner(self) -> LanguageModel:
-        """Return the wrapped model."""
-        return self._model
 
     @property
     def deadline(self) -> Deadline | None:
         """Return the run's deadline (None: no limit)."""
         return self._deadline
+
+    @deadline.setter
+    def deadline(self, value: Deadline | None) -> None:
+        self._deadline = value
 
     def complete(self, request: LLMRequest) -> Completion:
         """Forward the request with the run's deadline and progress callback added."""
@@ -64,11 +57,3 @@ class WatchedModel:
         if deadline is not request.deadline or progress is not request.progress:
             request = replace(request, deadline=deadline, progress=progress)
         return self._model.complete(request)
-
-    def info(self) -> ModelInfo:
-        """Describe the wrapped model."""
-        return self._model.info()
-
-    def close(self) -> None:
-        """Close the wrapped model."""
-        self._model.close()
