@@ -219,3 +219,25 @@ def test_a_runs_time_limit_bounds_its_model_calls(tmp_path: Path) -> None:
     assert record["success"] is False
     assert record["failure_stage"] not in ("timeout", "worker"), record  # not killed
     assert record["time_total_s"] < 4.5, record["time_total_s"]
+
+
+@pytest.mark.slow
+def test_bench_says_and_records_how_many_problems_are_distinct(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Blocksworld-new n = 2 has two problems: asking for 3 says so, run.json and the
+    report's table count 2 distinct problems under 3 runs."""
+    import json
+
+    run_dir = tmp_path / "run"
+    argv = ["bench", "--domains", "blocksworld-new", "--n", "2", "--problems", "3"]
+    argv += ["--methods", "fd:alias=lama-first", "--out", str(run_dir), "--no-progress"]
+    assert main([*argv, "--report"]) == 0
+    out = capsys.readouterr().out
+    assert "note: blocksworld-new n=2: 2 distinct problems among the 3 asked" in out
+    run = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    assert run["distinct_problems"] == [
+        {"domain": "blocksworld-new", "n": 2, "asked": 3, "distinct": 2}
+    ]
+    table = (run_dir / "report" / "table.md").read_text(encoding="utf-8")
+    assert "| blocksworld-new | 2 | fd:alias=lama-first | 3 | 2 | 100% (3/3) |" in table
