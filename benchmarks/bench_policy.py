@@ -30,7 +30,8 @@ prints the Markdown tables the README shows.
         --out benchmarks/results/policy-sub-heldout.jsonl
     python benchmarks/bench_policy.py --level problem --configs tuned --methods agenda \\
         --sizes 2-6 --problems 3 --out benchmarks/results/policy-problem-heldout.jsonl
-    python benchmarks/bench_policy.py --summary benchmarks/results/policy-*.jsonl --parts 2
+    python benchmarks/bench_policy.py --summary benchmarks/results/policy-*-heldout.jsonl
+    python benchmarks/bench_policy.py --summary benchmarks/results/policy-problem.jsonl --recheck
 """
 
 from __future__ import annotations
@@ -264,24 +265,50 @@ _UNCHECKED = (
 )
 
 
-def summary(paths: list[Path], parts: int | None = None) -> str:
+def _recheck(rows: list[dict[str, Any]], trained: frozenset[str]) -> list[dict[str, Any]]:
+    """Hash the problems of rows recorded without a hash; drop those the adapter saw.
+
+    Only whole problems: a sub-problem row's hash needs its problem's sub-problems (and the
+    adapter's), which takes minutes.
+    """
+    from nsplan.model import problem_hash
+    from nsplan.policy.data import load_generated
+
+    out = []
+    for r in rows:
+        if r["level"] == "problem" and "problem_hash" not in r:
+            digest = problem_hash(load_generated(r["domain"], r["n"], 0, r["index"]))
+            if digest in trained:
+                continue
+            r = {**r, "problem_hash": digest}
+        out.append(r)
+    return out
+
+
+def summary(
+    paths: list[Path], parts: int | None = None, trained: frozenset[str] | None = None
+) -> str:
     """Return the Markdown tables of results files (sub-problems ``part < parts`` only).
 
     Each cell counts distinct problems (by content hash), so a problem generated twice or
-    run twice counts once.
+    run twice counts once. ``trained``: re-read problem rows recorded without a hash, and
+    leave out those whose problem is in it (``--recheck``).
     """
     rows = [
         json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()
     ]
+    if trained is not None:
+        rows = _recheck(rows, trained)
     if parts is not None:
         rows = [r for r in rows if r["level"] != "sub" or r["part"] < parts]
     out = []
-    any_unchecked = False
-    selection = {(r["domain"], r["n"]): r for r in rows if r["level"] == "selection"}
+    any_unchecked = any_late = False
+    selection = {(r["domain"], r["n"], r["wanted"]): r for r in rows if r["level"] == "selection"}
+    none_found = {(d, n) for (d, n, _), r in selection.items() if r["found"] == 0}
     if selection:
         out.append("| domain | n | held-out problems wanted | distinct held-out found |")
         out.append("|---|---|---|---|")
-        for (domain, n), r in sorted(selection.items()):
+        for (domain, n, _), r in sorted(selection.items()):
             out.append(
                 f"| {domain} | {n} | {r['wanted']} | {r['found']} "
                 f"(first {r['scanned']} indices of seed 0) |"
@@ -332,19 +359,25 @@ def summary(paths: list[Path], parts: int | None = None) -> str:
             for n in sizes:
                 rs, unchecked = _distinct(by_n.get(n, []), "problem_hash")
                 marked |= unchecked
-                found = selection.get((domain, n), {}).get("found")
                 if not rs:
-                    cells.append("0/0" if found == 0 else "-")
+                    cells.append("0/0" if (domain, n) in none_found else "-")
                     continue
                 won = sum(bool(r["pure"]) for r in rs)
                 wins, total = wins + won, total + len(rs)
-                cells.append(f"{won}/{len(rs)}{'*' if unchecked else ''}")
+                late = sum(r.get("status") == "timeout" for r in rs)
+                any_late |= bool(late)
+                cells.append(
+                    f"{won}/{len(rs)}{'*' if unchecked else ''}"
+                    + (f" ({late} t/o)" if late else "")
+                )
             any_unchecked |= marked
             out.append(
                 f"| {config} | {method} | {domain} | "
                 + " | ".join(cells)
                 + f" | {wins}/{total}{'*' if marked else ''} |"
             )
+    if any_late:
+        out.append("\n`t/o`: runs stopped by the time limit (`--time-limit`), counted as failures.")
     if any_unchecked:
         out.append(_UNCHECKED)
     return "\n".join(out)
@@ -379,9 +412,17 @@ def main(argv: list[str]) -> int:
         help="print the tables of these results files (default: --out) and stop",
     )
     p.add_argument("--parts", type=int, help="summary: only the first N sub-problems each")
+    p.add_argument(
+        "--recheck",
+        action="store_true",
+        help="summary: hash old problem rows, drop those the shipped adapter was trained on",
+    )
     args = p.parse_args(argv)
     if args.summary is not None:
-        print(summary(args.summary or [args.out], args.parts))
+        from nsplan.policy.heldout import shipped_training_hashes
+
+        trained = shipped_training_hashes() if args.recheck else None
+        print(summary(args.summary or [args.out], args.parts, trained))
         return 0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.domains = args.domains.split(",")

@@ -12,9 +12,11 @@ from nsplan.errors import LLMConfigError
 from nsplan.llm import ChatMessage, LLMRequest, ModelIdentity, make_model, request_key
 from nsplan.llm.spec import adapter_identity
 from nsplan.mcts import MCTSPlanner
+from nsplan.model import content_hash, problem_hash
 from nsplan.planners import Budget
 from nsplan.policy.adapter import load_adapter, shipped_adapter_dir
 from nsplan.policy.data import POLICY_PROMPT, load_generated, subproblems
+from nsplan.policy.heldout import shipped_training_hashes, shipped_training_subproblem_hashes
 
 _EMBEDDED = [pytest.mark.embedded, pytest.mark.slow]
 
@@ -40,7 +42,9 @@ def test_adapter_is_part_of_identity_and_cache_key() -> None:
 
 
 def test_bench_records_name_the_adapter() -> None:
-    methods = parse_methods("symbolic:decomposer=agenda")
+    """A model method's items name the adapter the spec loads (a method that asks no model
+    names none: see tests/bench/test_honest_eval.py)."""
+    methods = parse_methods("symbolic")  # the LLM decomposer asks the model
     tuned = BenchConfig(("gripper-new",), (2,), 1, methods, llm="embedded")
     base = BenchConfig(("gripper-new",), (2,), 1, methods, llm="embedded?adapter=none")
     assert tuned.items()[0].llm_adapter == adapter_identity("embedded") is not None
@@ -133,9 +137,16 @@ def _applicable(spec: str, subs: list[tuple[object, object]], examples: bool) ->
 @pytest.mark.slow
 @pytest.mark.embedded
 def test_tuned_policy_samples_more_applicable_actions_than_the_base_model() -> None:
-    """Held-out sub-problems (seed 0, never trained on), the plan grammar for both."""
+    """Sub-problems the shipped adapter was not trained on (by content), the grammar for both."""
     task = load_generated("blocksworld-new", 3, 0, 1)
-    subs = subproblems(task, Budget(time_s=30))[:2]
+    assert problem_hash(task) not in shipped_training_hashes()
+    trained = shipped_training_subproblem_hashes("blocksworld-new", 3)
+    subs = [
+        (sub, plan)
+        for sub, plan in subproblems(task, Budget(time_s=30))
+        if content_hash(sub.domain_name, sub.init, sub.goal) not in trained
+    ][:2]
+    assert subs
     tuned = _applicable("embedded?threads=1", subs, examples=False)
     base = _applicable("embedded?threads=1&adapter=none", subs, examples=True)
     assert tuned[1] > 0

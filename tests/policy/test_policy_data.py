@@ -254,3 +254,20 @@ def test_the_evaluation_picks_distinct_problems_the_shipped_adapter_never_saw() 
     for index, digest in picked[:3]:
         assert problem_hash(load_generated("blocksworld-new", 3, 0, index)) == digest
     assert [i for i, _ in distinct_heldout("gripper-new", 8, 3, trained)] == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("domain", "kind", "extra"),
+    [("blocksworld-new", "block", 0), ("gripper-new", "ball", 0), ("barman-new", "shot", 1)],
+)
+def test_a_sub_problem_state_fixes_its_size(domain: str, kind: str, extra: int) -> None:
+    """Why held-out sub-problems are computed for the training sizes only (``heldout``).
+
+    Every state names all n blocks, balls or n + 1 shots, so sub-problems of different
+    sizes never share a hash.
+    """
+    for n in (2, 3):
+        task = load_generated(domain, n, 0, 1)
+        for sub, _ in subproblems(task, Budget(time_s=30)):
+            named = {arg for _, args in sub.init for arg in args}
+            assert len({o for o, t in task.objects.items() if t == kind} & named) == n + extra

@@ -32,7 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         description=(
             "Make training examples from the generators, fine-tune the embedded SmolLM2 with "
             "LoRA on the CPU, and write the adapter as a GGUF LoRA file for llama.cpp. "
-            "`train` makes the examples itself when --examples is not given."
+            "`train` makes the examples itself when --examples is not given. Problems and "
+            "sub-problems of the evaluation set (seed 0, compared by content hash) are left "
+            "out, and the summary says how many."
         ),
         epilog=(
             "examples:\n"

@@ -11,8 +11,8 @@ evaluation also runs its n = 2), plus their sub-problems: the (state, subgoal) p
 agenda pipeline hands its subgoal planner (``nsplan.policy.data.subproblems``), hashed with
 ``content_hash``. Sub-problems cost seconds per problem at the larger sizes (about an hour
 for all 810 problems on one core), so they are computed for the sizes a training set uses
-only: every fact of a state names objects of its problem, and every object appears in some
-fact, so a sub-problem of size n can only equal a sub-problem of size n.
+only: n counts objects that are somewhere in every reachable state (blocks, balls, shots =
+n + 1), so a state fixes its size and a sub-problem of size n can only equal one of size n.
 
 The shipped adapter's training set is known by its recipe (``SHIPPED_*`` below, the
 ``nsplan policy data`` defaults it was made with; its examples file is not in the repo), so
@@ -145,8 +145,8 @@ def evaluation_heldout(
 ) -> HeldOut:
     """Return the evaluation set's hashes, with the sub-problems of some sizes and domains.
 
-    A training set needs the sub-problems of its own sizes and domains only: a sub-problem
-    names its domain and every object of its problem (module docstring).
+    A training set needs the sub-problems of its own sizes and domains only: a sub-problem's
+    hash names its domain, and its state fixes its size (module docstring).
     """
     sizes = tuple(sorted(set(sub_sizes) & set(EVAL_NS)))
     domains = tuple(d for d in EVAL_DOMAINS if d in sub_domains)
