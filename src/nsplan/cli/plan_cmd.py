@@ -124,7 +124,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     spends from it, planning gets what is left, and every model call carries it, so that a
     long generation is stopped rather than waited for.
     """
-    from nsplan.llm import Deadline, UsageLedger, WatchedModel, make_model
+    from nsplan.llm import Deadline, UsageLedger, WatchedModel, default_spec, make_model
     from nsplan.pipeline.methods import make_method, parse_method_spec, resolve_method
 
     limit = Budget(time_s=args.time_limit).time_s  # checked here, before any work
@@ -191,7 +191,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if formulation is not None:
         trace["formulation"] = formulation
     _write_trace(args.trace, trace)
-    _summary(result, task, out, method.plans_with_model)
+    model_name = (args.llm or default_spec()) if model is not None else None
+    _summary(result, task, out, method.plans_with_model, model_name)
     if result.plan is not None:
         if args.output:
             write_plan(args.output, result.plan)
@@ -297,7 +298,13 @@ def _write_trace(path: str | None, trace: dict[str, Any]) -> None:
     tmp.replace(target)
 
 
-def _summary(result: PlanResult, task: Task, out: TextIO, plans_with_model: bool) -> None:
+def _summary(
+    result: PlanResult,
+    task: Task,
+    out: TextIO,
+    plans_with_model: bool,
+    model_name: str | None = None,
+) -> None:
     d = result.details
     s = result.stats
     verdict = "valid plan" if result.plan is not None else "no valid plan"
@@ -331,8 +338,30 @@ def _summary(result: PlanResult, task: Task, out: TextIO, plans_with_model: bool
                 f"{int(s['completion_tokens'])} tokens, {s['llm_time_s']:.2f} s",
                 file=out,
             )
+    _model_errors(d.get("model_errors") or [], s, result, out, plans_with_model, model_name)
     if d.get("fallback"):
         print(f"  fallback: {d['fallback']}", file=out)
     if result.plan is None:
         reason = d.get("failure_reason") or result.message
         print(f"  failed stage: {d.get('failure_stage')}: {reason}", file=out)
+
+
+def _model_errors(
+    errors: list[dict[str, str]],
+    stats: Any,
+    result: PlanResult,
+    out: TextIO,
+    plans_with_model: bool,
+    model_name: str | None,
+) -> None:
+    """Say that model calls failed: a plan from a symbolic planner must not hide a dead model."""
+    if not errors:
+        return
+    first = errors[0].get("message", "")
+    where = f"{model_name}: {first}" if model_name else first
+    who = "symbolic fallback" if plans_with_model else "symbolic planner"
+    then = f"the plan came from the {who}" if result.plan is not None else "no plan"
+    if not stats or not stats.get("llm_calls"):
+        print(f"  model: unreachable ({where}); {then}", file=out)
+    else:
+        print(f"  model: {len(errors)} call(s) failed (first: {where})", file=out)

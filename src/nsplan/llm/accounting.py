@@ -8,15 +8,36 @@ report, say, how many tokens goal decomposition cost against plan sampling.
 from __future__ import annotations
 
 import threading
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from nsplan.errors import ConfigError
+from nsplan.errors import ConfigError, LLMError
 from nsplan.llm.backend import LanguageModel, ModelWrapper
 from nsplan.llm.types import Completion, LLMRequest
 
-__all__ = ["MeteredModel", "StageUsage", "UsageLedger"]
+__all__ = ["MeteredModel", "ModelError", "StageUsage", "UsageLedger"]
+
+#: Failed calls a ledger keeps in full (the latest ones; a dead server fails every call alike).
+_MAX_ERRORS = 20
+
+
+@dataclass(frozen=True, slots=True)
+class ModelError:
+    """One model call that failed: the stage, the error's type and its message.
+
+    Kept so that a run whose plan came from a symbolic fallback can say that the model was
+    never reached, rather than reporting a plan as if the model had taken part.
+    """
+
+    stage: str
+    kind: str
+    message: str
+
+    def to_record(self) -> dict[str, str]:
+        """Return a JSON-able form."""
+        return {"stage": self.stage, "kind": self.kind, "message": self.message}
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +102,8 @@ class UsageLedger:
 
     def __init__(self) -> None:
         self._stages: dict[str, StageUsage] = {}
+        self._errors: deque[ModelError] = deque(maxlen=_MAX_ERRORS)
+        self._error_count = 0
         self._lock = threading.Lock()
 
     def record(self, stage: str, completion: Completion) -> None:
@@ -89,6 +112,23 @@ class UsageLedger:
             raise ConfigError("a usage stage needs a name")
         with self._lock:
             self._stages[stage] = self._stages.get(stage, StageUsage()).add(completion)
+
+    def record_error(self, stage: str, error: LLMError) -> None:
+        """Book one failed call to ``stage`` (only the latest few are kept in full)."""
+        with self._lock:
+            self._error_count += 1
+            self._errors.append(ModelError(stage, type(error).__name__, str(error)))
+
+    def errors(self) -> tuple[ModelError, ...]:
+        """Return the failed calls kept (the latest ``_MAX_ERRORS``), oldest first."""
+        with self._lock:
+            return tuple(self._errors)
+
+    @property
+    def error_count(self) -> int:
+        """Return how many calls failed (kept or not)."""
+        with self._lock:
+            return self._error_count
 
     def stage(self, stage: str) -> StageUsage:
         """Return what ``stage`` consumed so far (zeros if nothing)."""
@@ -108,11 +148,20 @@ class UsageLedger:
         return total
 
     def to_record(self) -> dict[str, Any]:
-        """Return ``{"stages": {...}, "total": {...}}`` for a result record."""
-        return {
+        """Return ``{"stages": {...}, "total": {...}}`` for a result record.
+
+        ``errors`` (the failed calls) is added only when a call failed, so records of runs
+        without failures keep their shape.
+        """
+        record: dict[str, Any] = {
             "stages": {name: u.to_record() for name, u in self.stages().items()},
             "total": self.total().to_record(),
         }
+        errors = self.errors()
+        if errors:
+            record["errors"] = [e.to_record() for e in errors]
+            record["error_count"] = self.error_count
+        return record
 
     def meter(self, model: LanguageModel, stage: str) -> MeteredModel:
         """Return ``model`` wrapped so that each of its calls is booked to ``stage``."""
@@ -135,10 +184,15 @@ class MeteredModel(ModelWrapper):
     def complete(self, request: LLMRequest) -> Completion:
         """Forward the call, labelled with the stage for progress displays, and book it.
 
-        Failed calls are not booked. A label already on the request (an outer meter) stays.
+        A failed call books no usage; its error is kept (``UsageLedger.errors``) and raised
+        again. A label already on the request (an outer meter) stays.
         """
         if not request.stage:
             request = replace(request, stage=self._stage)
-        completion = self._model.complete(request)
+        try:
+            completion = self._model.complete(request)
+        except LLMError as exc:
+            self._ledger.record_error(self._stage, exc)
+            raise
         self._ledger.record(self._stage, completion)
         return completion

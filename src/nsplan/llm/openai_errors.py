@@ -124,8 +124,8 @@ def exhausted_error(failure: Exception, policy: RetryPolicy, attempts: int) -> E
         )
     if isinstance(failure, openai.APIConnectionError):
         return LLMConnectionError(
-            f"cannot reach the model server at {url} ({attempts} attempts: {failure}): start "
-            "it, or fix --llm-base-url / OPENAI_BASE_URL"
+            f"cannot reach the model server at {url} ({attempts} attempts: {failure}"
+            f"{_root_cause(failure)}): start it, or fix --llm-base-url / OPENAI_BASE_URL"
         )
     status = getattr(failure, "status_code", "?")
     return LLMConnectionError(
@@ -198,3 +198,14 @@ def server_message(exc: Any) -> str:
     if isinstance(message, str) and message:
         return message
     return str(getattr(exc, "message", exc))
+
+
+def _root_cause(exc: BaseException) -> str:
+    """Return ``": <innermost cause>"``: the SDK's "Connection error." hides "refused"."""
+    seen: set[int] = set()
+    inner = exc
+    while inner.__cause__ is not None and id(inner.__cause__) not in seen:
+        seen.add(id(inner))
+        inner = inner.__cause__
+    text = str(inner).strip()
+    return f": {text}" if inner is not exc and text and text != str(exc) else ""

@@ -11,6 +11,13 @@ the sampled tree found the plan, and ``stats["fallback_used"]`` is 1 when the fa
 Every returned plan is re-validated against the task (``nsplan.model.validate``) before it is
 reported as solved, so a bug in the tree can never turn into a reported success.
 
+Budget. Every sampling call carries a ``Deadline`` (``LLMRequest.deadline``), so a slow model
+is stopped, not waited for. Without a fallback the model stages (sampling and the tree search)
+may use the whole budget. With a fallback they may use ``model_share`` of it (``MODEL_SHARE``
+when a method builds it with a symbolic fallback, or with a symbolic planner after it in a
+chain): the rest is the fallback's reserve, so a model that is slow under load cannot leave the
+fallback without time. ``details["budget"]`` records the split.
+
 Defaults are the paper's: temperature 0.0 (it ran GPT-4o at 0.0), one round of ``ns``
 samples, no fallback. With a deterministic backend all ``ns`` samples are then identical and
 the tree is a single path (the embedded backend draws one greedy sample and reuses it for
@@ -32,7 +39,7 @@ from typing import Any
 
 from nsplan.errors import ConfigError, LLMError
 from nsplan.grammars import plan_grammar
-from nsplan.llm import Fallback, LanguageModel, LLMRequest, UsageLedger
+from nsplan.llm import Deadline, Fallback, LanguageModel, LLMRequest, UsageLedger
 from nsplan.mcts.render import write_tree
 from nsplan.mcts.sampling import (
     PROMPT_VERSION,
@@ -47,13 +54,25 @@ from nsplan.mcts.tree import DropReason, StateTree, build_tree
 from nsplan.model import Plan, PlanStep, Task, atom_str, validate
 from nsplan.planners import Budget, Planner, PlanResult, Status
 
-__all__ = ["CONSTRAIN_MODES", "DEFAULT_TEMPERATURE", "SAMPLING_STAGE", "MCTSPlanner"]
+__all__ = [
+    "CONSTRAIN_MODES",
+    "DEFAULT_TEMPERATURE",
+    "MODEL_SHARE",
+    "SAMPLING_STAGE",
+    "MCTSPlanner",
+]
 
 #: Sampling temperature by default: the paper's 0.0.
 DEFAULT_TEMPERATURE = 0.0
 #: What ``constrain`` may be: the plan grammar, the plan grammar whose first line must be
 #: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), or none.
 CONSTRAIN_MODES = ("grammar", "grammar-first", "none")
+#: The share of a sub-problem's time the model stages may use when a symbolic planner follows
+#: (the planner's own fallback, or the next planner of an ``auto`` chain). Half: a symbolic
+#: planner solves these sub-problems in well under a second when it can at all, but a model
+#: on a loaded machine can take minutes for the same samples, so the reserve must be a share
+#: of the budget, not a fixed number of seconds that a short --time-limit would not hold.
+MODEL_SHARE = 0.5
 #: The ledger stage plan-sampling calls are booked to.
 SAMPLING_STAGE = "mcts-sampling"
 _FEEDBACK_LINES = 8
@@ -100,7 +119,9 @@ class MCTSPlanner:
 
     ``iterations`` bounds the MCTS iterations per round; ``max_tokens`` bounds each sample.
     ``seed`` drives both the model's sampling seeds and the search's random generator, so a
-    run is reproducible for a seed (with a backend that honours seeds).
+    run is reproducible for a seed (with a backend that honours seeds). ``model_share`` (in
+    (0, 1]) is the share of each ``solve`` budget that sampling and search may use; the rest
+    is kept for what comes after (see the module docstring).
     """
 
     def __init__(
@@ -121,6 +142,7 @@ class MCTSPlanner:
         max_tokens: int | None = None,
         max_lines: int = 40,
         prompt: str | None = None,
+        model_share: float = 1.0,
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if ns < 1:
@@ -133,6 +155,9 @@ class MCTSPlanner:
             raise ConfigError(f"constrain must be one of {', '.join(CONSTRAIN_MODES)}")
         if not (math.isfinite(temperature) and 0.0 <= temperature <= 10.0):
             raise ConfigError(f"temperature must be in [0, 10], not {temperature}")
+        if not (math.isfinite(model_share) and 0.0 < model_share <= 1.0):
+            raise ConfigError(f"model_share must be in (0, 1], not {model_share}")
+        self._model_share = model_share
         self._prompt = prompt or adapter_prompt(model) or PROMPT_VERSION
         if max_tokens is None:  # a tuned policy writes whole sub-plans and then stops
             max_tokens = 256 if self._prompt == PROMPT_VERSION else 512
@@ -168,6 +193,15 @@ class MCTSPlanner:
         """Plan the sub-problem ``task`` within ``budget`` (see the module docstring)."""
         start = self._clock()
         deadline = None if budget.time_s is None else start + budget.time_s
+        # The model stages stop here; with model_share < 1 the rest is the fallback's.
+        model_deadline = (
+            None if budget.time_s is None else start + budget.time_s * self._model_share
+        )
+        split = {
+            "time_s": budget.time_s,
+            "model_share": self._model_share,
+            "model_s": None if budget.time_s is None else budget.time_s * self._model_share,
+        }
         if task.is_goal(task.init):
             zero: dict[str, int | float] = dict.fromkeys(_STAT_KEYS, 0)
             holds: dict[str, Any] = {
@@ -215,7 +249,8 @@ class MCTSPlanner:
         iterations = 0
         error = ""
         for rnd in range(self._rounds + 1):
-            if deadline is not None and self._clock() >= deadline:
+            now = self._clock()
+            if model_deadline is not None and now >= model_deadline:
                 break
             request = LLMRequest(
                 messages=plan_prompt(
@@ -229,6 +264,9 @@ class MCTSPlanner:
                 seed=self._seed + rnd,
                 max_tokens=self._max_tokens,
                 grammar=grammar,
+                deadline=None
+                if model_deadline is None
+                else Deadline.after(max(model_deadline - now, 1e-3)),
             )
             try:
                 completion = self._model.complete(request)
@@ -246,7 +284,7 @@ class MCTSPlanner:
                 weights = "frequency"
             plans.extend(replace(p, index=rnd * self._ns + p.index) for p in new)
             tree = build_tree(task, plans)
-            left = None if deadline is None else max(deadline - self._clock(), 1e-3)
+            left = None if model_deadline is None else max(model_deadline - self._clock(), 1e-3)
             search = mcts_search(tree, rng, iterations=self._iterations, time_limit_s=left)
             iterations += search.iterations
             rounds.append(
@@ -284,6 +322,7 @@ class MCTSPlanner:
             "weights": weights,
             "prompt": self._prompt,
             "tree_dot": None,
+            "budget": split | {"model_used_s": self._clock() - start},
         }
         if error:
             details["error"] = error
@@ -318,12 +357,18 @@ class MCTSPlanner:
             f"no plan in the sampled tree after {len(rounds)} round(s)"
             + (f" ({search.outcome.value})" if search else "")
         )
-        timed_out = deadline is not None and self._clock() >= deadline
+        now = self._clock()
+        timed_out = deadline is not None and now >= deadline
+        model_out = model_deadline is not None and now >= model_deadline
+        if model_out and not rounds and not error:
+            why = "the model's time share ran out before a plan was sampled"
         if self._fallback is not None and not timed_out:
             return self._fall_back(task, budget, start, deadline, stats, details, why)
         status = (
             Status.TIMEOUT
-            if timed_out or (search is not None and search.outcome is SearchOutcome.TIMEOUT)
+            if timed_out
+            or model_out
+            or (search is not None and search.outcome is SearchOutcome.TIMEOUT)
             else Status.UNSOLVED_INCOMPLETE
         )
         if error and not timed_out:

@@ -10,7 +10,12 @@ are skipped or merged (``finish_subgoals``). An answer with no usable subgoal is
 (``reask`` rounds, telling the model what was wrong) and then replaced by the undivided goal
 with ``Decomposition.ok = False``. Every step is noted in the record, so a trace shows what
 the model said and what became of it. A model that cannot be reached is an ``LLMError``,
-which the pipeline reports as a failed decomposition stage.
+which the pipeline reports as a failed decomposition stage (or, for a method with a symbolic
+fallback, replaces by the undivided goal).
+
+Every call carries a ``Deadline`` made from the budget's time, so a slow model is stopped at
+it. An answer cut by the deadline is not used or re-asked: the decomposition ends with the
+undivided goal and ``timed_out`` set, and the pipeline decides what that means.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from nsplan.llm import ChatMessage, LLMRequest
+from nsplan.llm import ChatMessage, Deadline, FinishReason, LLMRequest
 from nsplan.model import Literal
 from nsplan.pipeline.decomposition import Decomposition, finish_subgoals
 from nsplan.pipeline.search import BitsetTask
@@ -129,13 +134,19 @@ class LLMDecomposer:
             "notes": notes,
         }
         reach = _relaxed_reachable(sub)
+        deadline = None if budget.time_s is None else Deadline.after(budget.time_s)
+        if deadline is not None:
+            record["time_s"] = budget.time_s
         for attempt in range(self._reask + 1):
+            if deadline is not None and deadline.passed():
+                return self._timed_out(goal, record, notes)
             request = LLMRequest(
                 messages=tuple(messages),
                 temperature=0.0,
                 max_tokens=self._max_tokens,
                 seed=self._seed + attempt,
                 grammar=grammar,
+                deadline=deadline,
             )
             completion = self._model.complete(request)
             answer = completion.samples[0].text if completion.samples else ""
@@ -154,6 +165,8 @@ class LLMDecomposer:
                     else None,
                 }
             )
+            if any(s.finish_reason is FinishReason.TIME for s in completion.samples):
+                return self._timed_out(goal, record, notes)
             raw = parse_subgoal_lines(answer, task, notes)
             kept = [self._reachable(sg, state, reach, task, notes) for sg in raw]
             usable = [sg for sg in kept if sg]
@@ -176,6 +189,13 @@ class LLMDecomposer:
             {"action": "fallback", "reason": "no usable subgoal: using the undivided goal"}
         )
         return Decomposition((goal,), record, ok=False)
+
+    def _timed_out(
+        self, goal: tuple[Literal, ...], record: dict[str, Any], notes: list[dict[str, Any]]
+    ) -> Decomposition:
+        """End with the undivided goal: the time ran out (a cut answer is not used)."""
+        notes.append({"action": "fallback", "reason": "time limit reached: the undivided goal"})
+        return Decomposition((goal,), record, ok=False, timed_out=True)
 
     def _reachable(
         self,

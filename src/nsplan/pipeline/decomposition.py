@@ -39,12 +39,15 @@ class Decomposition:
     ``record`` is JSON-able: the decomposer's name, its notes on dropped/merged/skipped
     subgoals, and whatever it wants a trace to show (prompts, answers, orderings).
     ``ok`` is False when the decomposer could not do its job (an unusable model answer) and
-    fell back to the undivided goal; the record then says why.
+    fell back to the undivided goal; the record then says why. ``timed_out`` says that the
+    reason was the time it was given running out (the pipeline then decides whether the
+    undivided goal may be planned, see ``NeuroSymbolicPlanner``).
     """
 
     subgoals: tuple[Subgoal, ...]
     record: Mapping[str, Any] = field(default_factory=dict, hash=False, compare=False)
     ok: bool = True
+    timed_out: bool = False
 
     def __post_init__(self) -> None:
         if not self.subgoals:
@@ -53,11 +56,14 @@ class Decomposition:
 
     def to_record(self) -> dict[str, Any]:
         """Return a JSON-able form: subgoals as literal strings plus the record."""
-        return {
+        record: dict[str, Any] = {
             "ok": self.ok,
             "subgoals": [[str(lit) for lit in sg] for sg in self.subgoals],
             **dict(self.record),
         }
+        if self.timed_out:  # only then, so that other records keep their shape
+            record["timed_out"] = True
+        return record
 
 
 @runtime_checkable

@@ -24,6 +24,15 @@ turns it off. ``symbolic`` defaults to nsplan's own subgoal planner (``planner=a
 in-process search, then Fast Downward) with re-split (``max-depth=2``) and redundant-step
 elimination; ``PAPER_SYMBOLIC`` is the paper's reading (Fast Downward per subgoal, nothing
 else), the spec ``--preset paper`` uses. docs/bench.md lists every difference.
+
+Budget shares. A method with a symbolic fallback (``symbolic`` and ``auto``, whose subgoal
+planner can take the undivided goal; ``mcts`` with ``fallback=symbolic``) gives its model
+stages a bounded share of the time limit: the decomposition at most ``DECOMPOSITION_SHARE``
+of it (then the undivided goal), each MCTS sub-problem's sampling at most
+``nsplan.mcts.planner.MODEL_SHARE`` of that sub-problem's time (then the symbolic planner). So a
+model that is slow under load cannot spend the time the symbolic planner needed. Without a
+fallback (the paper's ``mcts``) the model may use the whole budget, and a decomposition that
+runs out of it fails the run, as it would have in the paper.
 """
 
 from __future__ import annotations
@@ -38,7 +47,7 @@ from nsplan.errors import ConfigError
 from nsplan.pipeline.agenda import AgendaDecomposer
 from nsplan.pipeline.auto import AutoPlanner
 from nsplan.pipeline.decomposition import Decomposer, NoDecomposer
-from nsplan.pipeline.planner import NeuroSymbolicPlanner
+from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
 from nsplan.pipeline.search import WeightedAStar
 from nsplan.planners import Budget, PlanResult, make_planner
 
@@ -168,11 +177,19 @@ def _symbolic_planner(p: dict[str, Any]) -> Planner:
 
 
 def _wrap(
-    p: dict[str, Any], decomposer: Decomposer, sub: Planner, ledger: UsageLedger | None, name: str
+    p: dict[str, Any],
+    decomposer: Decomposer,
+    sub: Planner,
+    ledger: UsageLedger | None,
+    name: str,
+    *,
+    has_fallback: bool = True,
 ) -> NeuroSymbolicPlanner:
+    """Build the pipeline; ``has_fallback``: a symbolic planner can take the undivided goal."""
     return NeuroSymbolicPlanner(
         decomposer,
         sub,
+        decomposition_share=DECOMPOSITION_SHARE if has_fallback else None,
         max_depth=p["max_depth"],
         subgoal_time_s=p["subgoal_time"],
         eliminate=p["eliminate"],
@@ -212,7 +229,8 @@ def _build_auto(
         q = {k: v for k, v in p.items()} | {"fallback": "none"}
         for name, spec in _MCTS.items():
             q.setdefault(name, spec.default)
-        chain.append(_PerDomainMCTS(q, model, seed, ledger, None))
+        # Fast Downward follows in the chain: the model keeps it a reserve.
+        chain.append(_PerDomainMCTS(q, model, seed, ledger, None, model_share=_model_share()))
     chain.append(fd)
     return _wrap(p, _decomposer(p, model, seed, ledger), AutoPlanner(chain), ledger, "auto")
 
@@ -234,9 +252,17 @@ def _mcts_method(
     name: str,
 ) -> Planner:
     model = _need_model(model, f"method {name}")
-    fallback = _symbolic_planner({"planner": "auto", "alias": "lama-first"})
-    sub = _PerDomainMCTS(p, model, seed, ledger, fallback if p["fallback"] == "symbolic" else None)
-    return _wrap(p, _decomposer(p, model, seed, ledger), sub, ledger, name)
+    symbolic = p["fallback"] == "symbolic"
+    fallback = _symbolic_planner({"planner": "auto", "alias": "lama-first"}) if symbolic else None
+    share = _model_share() if symbolic else 1.0
+    sub = _PerDomainMCTS(p, model, seed, ledger, fallback, model_share=share)
+    return _wrap(p, _decomposer(p, model, seed, ledger), sub, ledger, name, has_fallback=symbolic)
+
+
+def _model_share() -> float:
+    """Return the MCTS planner's model share when a symbolic planner follows it."""
+    share: float = _optional("nsplan.mcts.planner", "the MCTS planner").MODEL_SHARE
+    return share
 
 
 def _build_mcts(
@@ -270,10 +296,13 @@ class _PerDomainMCTS:
         seed: int,
         ledger: UsageLedger | None,
         fallback: Planner | None,
+        *,
+        model_share: float = 1.0,
     ) -> None:
         self._mod = _optional("nsplan.mcts", "the MCTS planner")
         self._p, self._model, self._seed, self._ledger = p, model, seed, ledger
         self._fallback = fallback
+        self._model_share = model_share
         self._by_domain: dict[str, Planner] = {}
 
     @property
@@ -303,6 +332,7 @@ class _PerDomainMCTS:
                 "tree_dir": Path(p["tree_dir"]) if p["tree_dir"] else None,
                 "ledger": self._ledger,
                 "temperature": p["temperature"],
+                "model_share": self._model_share,
             }
             planner = self._mod.MCTSPlanner(self._model, **kwargs)
             self._by_domain[task.domain_pddl] = planner

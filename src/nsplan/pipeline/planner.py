@@ -10,6 +10,14 @@ re-decomposer: the agenda by default) and its parts are solved in turn, up to
 ``max_depth`` levels. Success is never the planner's word: the joined plan is validated on
 the original problem.
 
+Budget. With ``decomposition_share`` set (a method whose undivided goal a symbolic planner
+can take), the decomposition may spend at most that share of the time limit, passed to the
+decomposer as its budget and so as a ``Deadline`` on its model calls; a decomposition that
+runs out of it, or whose model cannot be reached, is replaced by the undivided goal and
+recorded as a decomposition fallback, so planning keeps the rest. Without it (the paper's
+MCTS planner without a fallback) the decomposition may use the whole budget and running out
+fails the run. ``trace["budget"]`` records the split.
+
 The whole method is a ``Planner`` itself, so the benchmark harness treats it like Fast
 Downward. Its result carries the stats and details keys of the design contract (see
 ``STATS_KEYS`` and ``docs/readme/pipeline.md`` for the trace schema).
@@ -22,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from nsplan.errors import NsplanError
+from nsplan.errors import LLMError, NsplanError
 from nsplan.model import Literal, Plan, holds_all, validate
 from nsplan.pipeline.aggregate import eliminate_actions, join_plans, validate_plan
 from nsplan.pipeline.decomposition import Decomposer, Decomposition
@@ -33,7 +41,14 @@ if TYPE_CHECKING:
     from nsplan.model import State, Task
     from nsplan.planners import Planner
 
-__all__ = ["STATS_KEYS", "TRACE_SCHEMA", "NeuroSymbolicPlanner"]
+__all__ = ["DECOMPOSITION_SHARE", "STATS_KEYS", "TRACE_SCHEMA", "NeuroSymbolicPlanner"]
+
+#: The share of the time limit a decomposition may spend when the undivided goal can be
+#: planned without it (a symbolic subgoal planner or fallback). A quarter: the decomposition
+#: is one or two model calls (an answer and a re-ask), and planning, model sampling included,
+#: is where more time decides between solved and not; the symbolic planner on the undivided
+#: goal is the answer when the model is too slow.
+DECOMPOSITION_SHARE = 0.25
 
 TRACE_SCHEMA = "nsplan.pipeline.trace/1"
 STATS_KEYS = (
@@ -62,6 +77,7 @@ class _Run:
 
     task: Task
     deadline: float | None
+    limit_s: float | None
     memory_mb: int | None
     clock: Callable[[], float]
     subgoals: list[dict[str, Any]] = field(default_factory=list)
@@ -79,6 +95,8 @@ class _Run:
     fallbacks: list[str] = field(default_factory=list)
     failure_stage: str | None = None
     failure_reason: str | None = None
+    #: Failed model calls of this run (from the ledger), by stage.
+    model_errors: list[dict[str, str]] = field(default_factory=list)
 
     def remaining(self) -> float | None:
         return None if self.deadline is None else self.deadline - self.clock()
@@ -97,6 +115,8 @@ class NeuroSymbolicPlanner:
     (counted in ``fallback_subgoals`` and named in ``details["fallback"]``, so pure and
     assisted success stay apart). ``eliminate`` removes redundant steps from the joined plan
     before validation. ``val`` is a VAL binary whose verdict must agree.
+    ``decomposition_share`` (in (0, 1], or None) bounds the decomposition's time when the
+    undivided goal can be planned without it (see the module docstring).
     """
 
     def __init__(
@@ -114,10 +134,14 @@ class NeuroSymbolicPlanner:
         val: str | None = None,
         ledger: UsageLedger | None = None,
         name: str = "symbolic",
+        decomposition_share: float | None = None,
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if max_depth < 0:
             raise ValueError(f"max_depth must be >= 0, got {max_depth}")
+        if decomposition_share is not None and not 0.0 < decomposition_share <= 1.0:
+            raise ValueError(f"decomposition_share must be in (0, 1], got {decomposition_share}")
+        self._decomposition_share = decomposition_share
         if redecomposer is None:
             from nsplan.pipeline.agenda import AgendaDecomposer
 
@@ -145,8 +169,9 @@ class NeuroSymbolicPlanner:
         """Plan ``task`` by decomposition within ``budget``; success means a validated plan."""
         start = self._clock()
         usage_before = self._ledger.total() if self._ledger is not None else None
+        errors_before = self._ledger.error_count if self._ledger is not None else 0
         deadline = None if budget.time_s is None else start + budget.time_s
-        run = _Run(task, deadline, budget.memory_mb, self._clock)
+        run = _Run(task, deadline, budget.time_s, budget.memory_mb, self._clock)
         # Ground once here: sub-tasks made from this task share its static grounding, so
         # each sub-problem only recomputes relaxed reachability (see Task.with_problem).
         # Fast Downward alone on the whole task grounds for itself: no need then.
@@ -169,6 +194,10 @@ class NeuroSymbolicPlanner:
                 run.fail("validation", verdict["describe"])
         time_validation = self._clock() - t_val
         valid = verdict is not None and bool(verdict["valid"])
+        if self._ledger is not None:  # the ledger may be shared: only this run's errors
+            new = self._ledger.error_count - errors_before
+            kept = self._ledger.errors()
+            run.model_errors = [e.to_record() for e in kept[len(kept) - min(new, len(kept)) :]]
         stats = self._stats(run, time_validation, usage_before)
         trace = self._trace(run, task, plan if valid else None, raw_length, verdict, stats)
         details = {
@@ -176,6 +205,8 @@ class NeuroSymbolicPlanner:
             "failure_stage": None if valid else run.failure_stage,
             "failure_reason": None if valid else run.failure_reason,
             "fallback": "; ".join(run.fallbacks) if run.fallbacks else None,
+            # Failed model calls (a server that could not be reached names itself here).
+            "model_errors": run.model_errors,
         }
         wall = self._clock() - start
         # The paper's pure success: every sub-plan's actions came from the model, none from a
@@ -282,24 +313,53 @@ class NeuroSymbolicPlanner:
             run.backtracks += 1
         return states[-1]
 
+    def _decomposition_time(self, run: _Run) -> float | None:
+        """Return the seconds a decomposition may spend now: what is left, or its share."""
+        left = run.remaining()
+        share = self._decomposition_share
+        if share is None or run.limit_s is None or left is None:
+            return left
+        return min(left, share * run.limit_s)
+
     def _decompose(
         self, run: _Run, decomposer: Decomposer, state: State, goal: tuple[Literal, ...]
     ) -> Decomposition | None:
         t0 = self._clock()
         left = run.remaining()
+        time_s = self._decomposition_time(run)
+        # With a share, the undivided goal can be planned without the decomposition.
+        undivided_ok = self._decomposition_share is not None
         try:
             if left is not None and left <= 0:
                 raise _OutOfTime()
-            dec = decomposer.decompose(run.task, state, goal, Budget(time_s=left))
+            dec = decomposer.decompose(run.task, state, goal, Budget(time_s=time_s))
         except _OutOfTime:
             run.fail("decomposition", "time limit reached before decomposition")
             return None
+        except LLMError as exc:
+            if not undivided_ok:
+                run.fail("decomposition", f"{decomposer.name}: {exc}")
+                return None
+            run.fallbacks.append(
+                f"decomposition ({decomposer.name}): the model failed: used the undivided goal"
+            )
+            return Decomposition(
+                (tuple(goal),), {"decomposer": decomposer.name, "error": str(exc)}, ok=False
+            )
         except NsplanError as exc:
             run.fail("decomposition", f"{decomposer.name}: {exc}")
             return None
         finally:
             run.time_decomposition += self._clock() - t0
-        if not dec.ok:
+        if dec.timed_out and not undivided_ok:
+            run.fail("decomposition", f"{decomposer.name}: time limit reached during decomposition")
+            return None
+        if dec.timed_out:
+            run.fallbacks.append(
+                f"decomposition ({decomposer.name}): its time share "
+                f"({time_s or 0:.1f} s) ran out: used the undivided goal"
+            )
+        elif not dec.ok:
             run.fallbacks.append(f"decomposition ({decomposer.name}): used the undivided goal")
         return dec
 
@@ -479,6 +539,17 @@ class NeuroSymbolicPlanner:
                 "failure_reason": None if plan is not None else run.failure_reason,
             },
             "usage": self._ledger.to_record() if self._ledger is not None else None,
+            "model_errors": run.model_errors,
+            "budget": {
+                "time_limit_s": run.limit_s,
+                # None: the decomposition may use all the time left (no fallback).
+                "decomposition_share": self._decomposition_share,
+                "decomposition_s": None
+                if self._decomposition_share is None or run.limit_s is None
+                else self._decomposition_share * run.limit_s,
+                "decomposition_used_s": run.time_decomposition,
+                "planning_used_s": run.time_planning,
+            },
             "stats": dict(stats),
         }
 
