@@ -18,6 +18,8 @@ request to test n and log-probabilities; off because it is billed); ``grammar=ll
 ``guided_grammar`` field; by default it is dropped and samples say ``no_grammar``).
     hf:/models/SmolLM2-360M-Instruct?device=cuda&dtype=bfloat16
 
+``embedded`` and ``gguf:`` take ``threads=N`` or ``threads=auto`` (the default: one thread on
+two cores or fewer, else the idle cores by the load average; see ``nsplan.llm.embedded``).
 ``embedded`` loads the shipped planning policy, a LoRA adapter trained by ``nsplan policy
 train`` (``nsplan.policy``); ``adapter=none`` runs the base model, ``adapter=DIR`` another
 adapter folder, ``adapter=FILE.gguf`` any GGUF LoRA file (``gguf:`` takes ``adapter`` too, off
@@ -181,12 +183,30 @@ def _embedded_config(spec: LLMSpec, path: Path, backend: str) -> EmbeddedConfig:
     mmproj = spec.get("mmproj")
     options: dict[str, Any] = {  # read (and checked) before the adapter is looked for
         "n_ctx": spec.get_int("n_ctx", 4096),
-        "n_threads": spec.get_int("threads", 2),
+        "n_threads": _threads(spec),
         "parallel": spec.get_int("parallel", 1),
         "n_gpu_layers": spec.get_int("gpu_layers", 0),
         "mmproj": Path(mmproj).expanduser() if mmproj else None,
     }
     return EmbeddedConfig(path=path, backend=backend, **options, **_adapter(spec, backend))
+
+
+def _threads(spec: LLMSpec) -> int:
+    """Resolve the ``threads`` option: a number as given, else ``auto`` (the default).
+
+    ``auto`` reads the cores this process may use and the load average now, when the model
+    is built (see ``nsplan.llm.embedded.auto_threads``).
+    """
+    if (spec.get("threads") or "auto") != "auto":
+        return spec.get_int("threads", 1)
+    from nsplan.llm.embedded import auto_threads
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average on this platform: assume a busy machine
+        load = float(cores or 1)
+    return auto_threads(cores or 1, load)
 
 
 def _adapter(spec: LLMSpec, backend: str) -> dict[str, Any]:
