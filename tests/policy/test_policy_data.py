@@ -18,7 +18,6 @@ from nsplan.policy.data import (
     TRAIN_SEED_BASE,
     Skipped,
     TrainingExample,
-    examples_for_problem,
     generate_examples,
     generate_problem_examples,
     load_generated,
@@ -39,8 +38,8 @@ from nsplan.policy.train import _batches, _stream
 
 
 def test_examples_are_deterministic_and_in_the_planner_prompt() -> None:
-    first = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None)
-    second = examples_for_problem("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None)
+    first = problem_examples("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None).examples
+    second = problem_examples("blocksworld-new", 3, TRAIN_SEED_BASE, 0, heldout=None).examples
     assert [e.to_record() for e in first] == [e.to_record() for e in second]
     assert {e.task for e in first} == {"plan", "decompose", "formulate"}
     task = load_generated("blocksworld-new", 3, TRAIN_SEED_BASE, 0)
@@ -65,7 +64,8 @@ def test_every_plan_target_validates_on_its_sub_problem(domain: str) -> None:
         assert report.valid
         state = report.final_state
     assert all(lit.holds(state) for lit in task.goal)
-    for ex in examples_for_problem(domain, 2, TRAIN_SEED_BASE + 1, 3, ("plan",), heldout=None):
+    made = problem_examples(domain, 2, TRAIN_SEED_BASE + 1, 3, ("plan",), heldout=None)
+    for ex in made.examples:
         steps = ex.target.splitlines()
         assert all(s.startswith("(") and s.endswith(")") for s in steps)
         assert Plan.of(steps).steps  # the target reads back as a plan
@@ -193,7 +193,8 @@ def test_sampled_target_text_parses_as_the_planner_reads_it() -> None:
     """A reply in the target format is read by the planner's own sample parser, step by step."""
     from nsplan.llm import Completion, FinishReason, Sample, Usage
 
-    ex = examples_for_problem("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None)[0]
+    made = problem_examples("gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None)
+    ex = made.examples[0]
     task = load_generated("gripper-new", 2, TRAIN_SEED_BASE, 0)
     sub = subproblems(task, Budget(time_s=30))[0][0]
     sample = Sample(0, ex.target, (), FinishReason.STOP)
@@ -232,9 +233,9 @@ def test_policy_commands_name_bad_input(tmp_path: Path) -> None:
 
 def test_interrupted_example_writing_leaves_no_file(tmp_path: Path) -> None:
     def examples():  # type: ignore[no-untyped-def]
-        yield from examples_for_problem(
+        yield from problem_examples(
             "gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None
-        )
+        ).examples
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):

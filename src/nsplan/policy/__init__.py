@@ -23,7 +23,6 @@ _WHERE = {
     "ProblemExamples": "data",
     "Skipped": "data",
     "TrainingExample": "data",
-    "examples_for_problem": "data",
     "generate_examples": "data",
     "generate_problem_examples": "data",
     "problem_examples": "data",

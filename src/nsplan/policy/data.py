@@ -59,7 +59,6 @@ __all__ = [
     "ProblemExamples",
     "Skipped",
     "TrainingExample",
-    "examples_for_problem",
     "generate_examples",
     "generate_problem_examples",
     "problem_examples",
@@ -223,21 +222,6 @@ def load_generated(domain_name: str, n: int, seed: int, index: int) -> Task:
 
     problem = get_domain(domain_name).generate(n, seed, index)
     return parse_problem(_parsed_domain(domain_name), problem.problem_pddl)
-
-
-def examples_for_problem(
-    domain_name: str,
-    n: int,
-    seed: int,
-    index: int,
-    tasks: Sequence[str] = TASKS,
-    *,
-    heldout: HeldOut | None,
-    time_s: float = SUBPROBLEM_TIME_S,
-) -> list[TrainingExample]:
-    """Make the training examples of one generated problem (``problem_examples``)."""
-    made = problem_examples(domain_name, n, seed, index, tasks, heldout=heldout, time_s=time_s)
-    return list(made.examples)
 
 
 def problem_examples(
