@@ -64,6 +64,7 @@ def _canonical(task: Task) -> object:
     d = task.domain
     return (
         (d.name, d.requirements, d.types, d.predicates, d.constants, d.functions, d.type_parents),
+        frozenset(d.axioms),  # derived-predicate rules: the library reads them too
         schemas,
         (task.name, task.objects, task.init, frozenset(task.goal), task.goal_condition),
         (task.numeric, task.metric),

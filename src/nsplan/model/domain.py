@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+from nsplan.errors import PDDLSemanticError
+from nsplan.model.axioms import DerivedRule, stratify
 from nsplan.model.schema import ActionSchema
 
 #: How many groundings (distinct object sets) a domain remembers; the oldest goes first.
@@ -50,6 +52,8 @@ class Domain:
     tuple, for ``either``). ``constants`` maps constant names to types. ``domain_pddl`` is the
     text, handed unchanged to external planners; ``source`` names the file (not part of
     equality). ``warnings`` lists what was accepted leniently (a requirement not declared).
+    ``axioms`` holds the ``(:derived ...)`` rules in file order; their predicates are in
+    ``predicates`` too (PDDL declares them there) and listed in ``derived_predicates``.
     """
 
     name: str
@@ -62,6 +66,7 @@ class Domain:
     domain_pddl: str
     type_parents: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    axioms: tuple[DerivedRule, ...] = ()
     source: str | None = field(default=None, compare=False)
     _memo: dict[Any, Any] = field(default_factory=dict, compare=False, hash=False, repr=False)
 
@@ -72,9 +77,30 @@ class Domain:
         return {t: ancestors_of(parents, t) for t in sorted(set(self.types) | {"object"})}
 
     @cached_property
+    def derived_predicates(self) -> frozenset[str]:
+        """Return the predicates defined by ``(:derived ...)`` rules."""
+        return frozenset(rule.predicate for rule in self.axioms)
+
+    @cached_property
+    def axiom_order(self) -> tuple[tuple[str, ...], ...]:
+        """Return the derived predicates by dependency component, in evaluation order.
+
+        The reader refuses a domain that cannot be stratified; a ``Domain`` built by hand
+        with such rules raises ``PDDLSemanticError`` here.
+        """
+        order = stratify(self.axioms)
+        if isinstance(order, str):
+            raise PDDLSemanticError(order, self.source)
+        return order
+
+    @cached_property
     def static_predicates(self) -> frozenset[str]:
-        """Return the predicates no action changes: their facts are fixed by a problem's init."""
-        changed: set[str] = set()
+        """Return the basic predicates no action changes: their facts are fixed by init.
+
+        Derived predicates are never static, though no action changes them: their atoms
+        follow the state.
+        """
+        changed: set[str] = set(self.derived_predicates)
         for schema in self.schemas.values():
             changed.update(t.predicate for t in schema.add)
             changed.update(t.predicate for t in schema.delete)

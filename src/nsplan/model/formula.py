@@ -11,9 +11,10 @@ evaluated on a state by ``holds``. ``imply`` is read as ``(or (not a) b)``, as V
 from __future__ import annotations
 
 from collections.abc import Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 
-from nsplan.model.atoms import Atom, State, atom_str
+from nsplan.model.atoms import Atom, atom_str
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,8 +45,9 @@ class Condition:
     atom: Atom | None = None
     parts: tuple[Condition, ...] = ()
 
-    def holds(self, state: State) -> bool:
-        """Tell whether the condition is true in ``state`` (closed world)."""
+    def holds(self, state: AbstractSet[Atom]) -> bool:
+        """Tell whether the condition is true in ``state`` (closed world; any set of atoms,
+        so that axiom evaluation can test a state it is still building)."""
         op = self.op
         if op == "atom":
             return self.atom in state

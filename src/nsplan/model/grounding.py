@@ -93,30 +93,42 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
         yield from extend(0)
 
 
-def relaxed_reachable(init: State, actions: Sequence[GroundAction]) -> tuple[GroundAction, ...]:
-    """Keep the actions whose positive preconditions become true ignoring deletes."""
+def relaxed_reachable(
+    init: State,
+    actions: Sequence[GroundAction],
+    rules: Sequence[tuple[frozenset[Atom], Atom]] = (),
+) -> tuple[GroundAction, ...]:
+    """Keep the actions whose positive preconditions become true ignoring deletes.
+
+    ``rules`` are ground derived-predicate rules as (atoms needed, head): they fire like
+    actions, so an action that needs a derived atom is kept once its rule can fire.
+    """
+    needs: list[frozenset[Atom]] = [a.pre_pos for a in actions] + [r[0] for r in rules]
+    gives: list[frozenset[Atom]] = []
+    for a in actions:
+        new = a.add
+        for eff in a.conditional:  # over-approximate: any conditional add may happen
+            new = new | eff.add
+        gives.append(new)
+    gives.extend(frozenset((r[1],)) for r in rules)
     waiting: dict[Atom, list[int]] = {}
-    missing = [0] * len(actions)
+    missing = [0] * len(needs)
     ready: list[int] = []
-    for i, a in enumerate(actions):
-        need = [p for p in a.pre_pos if p not in init]
+    for i, pre in enumerate(needs):
+        need = [p for p in pre if p not in init]
         missing[i] = len(need)
         if not need:
             ready.append(i)
         for p in need:
             waiting.setdefault(p, []).append(i)
     reached: set[Atom] = set(init)
-    keep = [False] * len(actions)
+    keep = [False] * len(needs)
     while ready:
         i = ready.pop()
         if keep[i]:
             continue
         keep[i] = True
-        a = actions[i]
-        new = set(a.add)
-        for eff in a.conditional:  # over-approximate: any conditional add may happen
-            new |= eff.add
-        for atom in new - reached:
+        for atom in gives[i] - reached:
             reached.add(atom)
             for j in waiting.pop(atom, ()):
                 missing[j] -= 1

@@ -73,9 +73,9 @@ def parse_plan(text: str, source: str | Path | None = None) -> Plan:
 
 
 def read_plan(path: str | Path) -> Plan:
-    """Read an IPC plan file."""
+    """Read an IPC plan file (a byte-order mark at its start is dropped, as VAL does)."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise PlanFormatError(f"cannot read plan file: {exc}", path) from exc
     return parse_plan(text, path)

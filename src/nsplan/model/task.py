@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 from nsplan.errors import GroundingError
 from nsplan.model.actions import GroundAction
 from nsplan.model.atoms import Atom, Literal, State
+from nsplan.model.axioms import AxiomEvaluator
 from nsplan.model.domain import Domain, type_ancestors
 from nsplan.model.formula import Condition
 from nsplan.model.schema import ActionSchema
@@ -119,7 +120,12 @@ class Task:
         return frozenset(a for a in self.init if a[0] in static)
 
     def is_goal(self, state: State) -> bool:
-        """Tell whether ``state`` satisfies every goal literal (and the goal condition)."""
+        """Tell whether ``state`` satisfies every goal literal (and the goal condition).
+
+        With derived predicates the goal is judged on ``derive(state)``.
+        """
+        if self.domain.axioms:
+            state = self.derive(state)
         return all((lit.atom in state) is lit.positive for lit in self.goal) and (
             self.goal_condition is None or self.goal_condition.holds(state)
         )
@@ -130,7 +136,48 @@ class Task:
         A false ``goal_condition`` is not a literal: ``is_goal`` tells it, and
         ``nsplan.model.validate`` reports it.
         """
+        if self.domain.axioms:
+            state = self.derive(state)
         return tuple(lit for lit in self.goal if (lit.atom in state) is not lit.positive)
+
+    # -- derived predicates ------------------------------------------------------------
+    @property
+    def axioms(self) -> AxiomEvaluator | None:
+        """Return the ground derived-predicate rules, or None if the domain has none.
+
+        Shared by the sub-problems that keep this task's objects and static facts (the
+        ground bodies have their static atoms decided).
+        """
+        if not self.domain.axioms:
+            return None
+        memo = self._grounding
+        shared = memo.get("axioms")
+        facts = self.static_facts
+        if shared is None or (shared[0] is not facts and shared[0] != facts):
+            evaluator = AxiomEvaluator(
+                self.domain.axioms,
+                self.domain.axiom_order,
+                self.objects_of_type,
+                self.static_predicates,
+                self.static_facts,
+            )
+            shared = (self.static_facts, evaluator)
+            memo["axioms"] = shared
+        return shared[1]
+
+    def derive(self, state: State) -> State:
+        """Return ``state``'s basic atoms and every derived atom they imply (to a fixpoint).
+
+        Preconditions, ``when`` conditions and goals that mention derived predicates are
+        evaluated on this state; without derived predicates it is ``state`` itself.
+        """
+        axioms = self.axioms
+        return state if axioms is None else axioms.derive(state)
+
+    def basic(self, state: State) -> State:
+        """Return ``state`` without derived atoms (what actions change and plans carry)."""
+        axioms = self.axioms
+        return state if axioms is None else axioms.basic(state)
 
     # -- grounding ---------------------------------------------------------------------
     @property
@@ -202,7 +249,9 @@ class Task:
             if shared is None or shared[0] != self.static_facts:
                 shared = (self.static_facts, ground_static(self))
                 memo["static"] = shared
-            cached = relaxed_reachable(self.init, shared[1])
+            axioms = self.axioms
+            rules = axioms.relaxed_rules() if axioms is not None else ()
+            cached = relaxed_reachable(self.init, shared[1], rules)
             self._memo["all"] = cached
         return cached
 

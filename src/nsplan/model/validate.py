@@ -90,20 +90,19 @@ def validate(task: Task, plan: Plan, state: State | None = None) -> ValidationRe
     """Simulate ``plan`` from ``state`` (default: the initial state) and judge it.
 
     Never raises for a bad plan: unknown actions, wrong arity and unknown objects are
-    reported as the failing step.
+    reported as the failing step. With derived predicates each step is judged on the state
+    closed under the axioms (``Task.derive``), and a false derived precondition is reported
+    like any other; states carry basic atoms only.
     """
     current = task.init if state is None else state
+    if task.domain.axioms:
+        return _validate_derived(task, plan, task.basic(current))
     cost = 0
     for index, step in enumerate(plan.steps):
         try:
             action = task.ground(step.name, step.args)
         except GroundingError as exc:
-            kind = (
-                FailureKind.UNKNOWN_ACTION
-                if step.name not in task.schemas
-                else FailureKind.BAD_STEP
-            )
-            failure = StepFailure(index, step, kind, str(exc))
+            failure = _bad_step(task, index, step, exc)
             return ValidationReport(False, index, cost, failure, (), current)
         if not action.applicable(current):
             missing = action.false_preconditions(current)
@@ -122,3 +121,42 @@ def validate(task: Task, plan: Plan, state: State | None = None) -> ValidationRe
     return ValidationReport(
         not unmet and not cond_false, len(plan.steps), cost, None, unmet, current, cond_false
     )
+
+
+def _validate_derived(task: Task, plan: Plan, current: State) -> ValidationReport:
+    """Validate like ``validate``, deriving each state's derived atoms before judging it.
+
+    Kept apart so that the loop for domains without axioms stays as fast as it was.
+    """
+    cost = 0
+    for index, step in enumerate(plan.steps):
+        try:
+            action = task.ground(step.name, step.args)
+        except GroundingError as exc:
+            failure = _bad_step(task, index, step, exc)
+            return ValidationReport(False, index, cost, failure, (), current)
+        full = task.derive(current)
+        if not action.applicable(full):
+            missing = action.false_preconditions(full)
+            failure = StepFailure(
+                index,
+                step,
+                FailureKind.PRECONDITION,
+                "false preconditions " + " ".join(missing),
+                missing,
+            )
+            return ValidationReport(False, index, cost, failure, (), current)
+        # Actions never change derived atoms: drop the ones carried over from ``full``.
+        current = task.basic(action.apply_unchecked(full))
+        cost += action.cost
+    full = task.derive(current)
+    unmet = tuple(lit for lit in task.goal if (lit.atom in full) is not lit.positive)
+    cond_false = task.goal_condition is not None and not task.goal_condition.holds(full)
+    return ValidationReport(
+        not unmet and not cond_false, len(plan.steps), cost, None, unmet, current, cond_false
+    )
+
+
+def _bad_step(task: Task, index: int, step: PlanStep, exc: GroundingError) -> StepFailure:
+    kind = FailureKind.UNKNOWN_ACTION if step.name not in task.schemas else FailureKind.BAD_STEP
+    return StepFailure(index, step, kind, str(exc))

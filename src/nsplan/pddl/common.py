@@ -30,6 +30,7 @@ _GRANTED_BY: dict[str, frozenset[str]] = {
     ),
     ":conditional-effects": frozenset({":conditional-effects", ":adl"}),
     ":action-costs": frozenset({":action-costs", ":numeric-fluents", ":fluents"}),
+    ":derived-predicates": frozenset({":derived-predicates"}),
 }
 
 KNOWN_REQUIREMENTS = frozenset(

@@ -9,9 +9,12 @@ from nsplan.errors import PDDLSemanticError
 
 
 def read_text(path: str | Path) -> str:
-    """Read a PDDL or plan file, naming the file in the error when it cannot be read."""
+    """Read a PDDL or plan file, naming the file in the error when it cannot be read.
+
+    ``utf-8-sig`` drops a byte-order mark at the start (VAL and Fast Downward read past one).
+    """
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8-sig")
     except FileNotFoundError as exc:
         raise PDDLSemanticError("file not found", path) from exc
     except (OSError, UnicodeDecodeError) as exc:

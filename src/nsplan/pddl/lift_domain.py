@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from nsplan.model.axioms import DerivedRule, stratify
 from nsplan.model.domain import Domain
 from nsplan.model.formula import AtomTemplate, Formula, Parameter
 from nsplan.model.schema import ActionSchema, EffectTemplate
@@ -26,6 +27,7 @@ from nsplan.pddl.sexpr import Node, SList, Source
 _SECTIONS = (
     "':action'",
     "':constants'",
+    "':derived'",
     "':functions'",
     "':predicates'",
     "':requirements'",
@@ -33,7 +35,6 @@ _SECTIONS = (
 )
 _ACTION_KEYS = ("':effect'", "':parameters'", "':precondition'")
 _UNSUPPORTED_SECTIONS = {
-    ":derived": "derived predicates (:derived)",
     ":durative-action": "durative actions (:durative-action)",
     ":constraints": "constraints (:constraints)",
     ":process": "processes (:process)",
@@ -61,6 +62,7 @@ def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
             ":predicates",
             ":functions",
             ":action",
+            ":derived",
         ):
             raise check.syntax(sec, 0, repr(key), _SECTIONS)
         sections.append((i, sec))
@@ -80,11 +82,19 @@ def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
             builder.predicates(sec)
         elif key == ":functions":
             builder.functions(sec)
-    for _, sec in sections:  # actions and refused sections in file order
+    for _, sec in sections:  # which predicates are derived: no action may change them
+        if sec[0] == ":derived":
+            builder.derived_head(sec)
+    for _, sec in sections:  # actions, rules and refused sections in file order
         if sec[0] == ":action":
             builder.action(sec)
+        elif sec[0] == ":derived":
+            builder.derived(sec)
         elif sec[0] in _UNSUPPORTED_SECTIONS:
             raise check.unsupported(f"{_UNSUPPORTED_SECTIONS[str(sec[0])]} is not supported")
+    order = stratify(builder.rules)
+    if isinstance(order, str):
+        raise check.semantic(order)
     parents = {t: tuple(p) for t, p in builder.parents.items()}
     return Domain(
         name=name,
@@ -97,6 +107,7 @@ def lift_domain(root: SList, src: Source, strict: bool = False) -> Domain:
         domain_pddl=src.original if src.original is not None else src.text,
         type_parents={t: p for t, p in parents.items() if p},
         warnings=tuple(check.warnings),
+        axioms=tuple(builder.rules),
         source=src.name,
     )
 
@@ -112,6 +123,8 @@ class _Builder:
     funcs: dict[str, tuple[tuple[str, ...], ...]] = field(default_factory=dict)
     schemas: dict[str, ActionSchema] = field(default_factory=dict)
     action_line: dict[str, int] = field(default_factory=dict)
+    derived_preds: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    rules: list[DerivedRule] = field(default_factory=list)
 
     @property
     def reader(self) -> FormulaReader:
@@ -195,6 +208,37 @@ class _Builder:
                 raise self.check.semantic(f"function {fname!r} is declared twice")
             self.funcs[fname] = sig
             i += 1
+
+    def derived_head(self, sec: SList) -> None:
+        """Read a rule's head: ``(:derived (p ?x - t ...) condition)``, p declared."""
+        self.check.require(":derived-predicates", "(:derived ...)")
+        if len(sec) != 3:
+            raise self.check.semantic("(:derived (predicate ?x ...) condition) expected")
+        head = self.check.expect_list(sec[1], sec, 1, "(predicate ?x ...)")
+        pname = self.check.expect_name(head, 0, "a derived predicate name")
+        if pname not in self.preds:
+            raise self.check.semantic(f"derived predicate {pname!r} is not declared in :predicates")
+        params = self.reader.parameters(head, f"derived predicate {pname!r}", start=1)
+        sig = self.preds[pname]
+        if len(params) != len(sig):
+            raise self.check.semantic(
+                f"derived predicate {pname!r} takes {len(sig)} argument(s), "
+                f"its rule's head has {len(params)}"
+            )
+        self.derived_preds[pname] = tuple(p.name for p in params)
+
+    def derived(self, sec: SList) -> None:
+        """Lift one rule; an untyped head variable takes the predicate's declared type."""
+        head = sec[1]
+        pname = str(head[0])
+        params = self.reader.parameters(head, f"derived predicate {pname!r}", start=1)
+        sig = self.preds[pname]
+        params = tuple(
+            Parameter(p.name, sig[i]) if p.types == ("object",) else p for i, p in enumerate(params)
+        )
+        scope = frozenset(p.name for p in params)
+        body = self.reader.formula(sec[2], scope, f"rule of derived predicate {pname!r}")
+        self.rules.append(DerivedRule(pname, params, body))
 
     def action(self, sec: SList) -> None:
         aname = self.check.expect_name(sec, 1, "an action name")
@@ -283,13 +327,22 @@ class _Builder:
         elif head == "not":
             if len(node) != 2 or not isinstance(node[1], list):
                 raise self.check.semantic(f"{where}: (not (predicate ...)) expected")
-            tpl = self.reader.template(node[1], scope, where)
+            tpl = self._changed(self.reader.template(node[1], scope, where), where)
             self._literal(tpl, False, out, params, cond, nested)
         elif isinstance(head, str):
-            tpl = self.reader.template(node, scope, where)
+            tpl = self._changed(self.reader.template(node, scope, where), where)
             self._literal(tpl, True, out, params, cond, nested)
         else:
             raise self.check.semantic(f"{where}: expected an effect, got {node_text(node)}")
+
+    def _changed(self, tpl: AtomTemplate, where: str) -> AtomTemplate:
+        """Return ``tpl``, an atom an effect changes, unless its predicate is derived."""
+        if tpl.predicate in self.derived_preds:
+            raise self.check.semantic(
+                f"{where}: derived predicate {tpl.predicate!r} cannot be changed by an action "
+                "(its atoms follow from the :derived rules)"
+            )
+        return tpl
 
     def _literal(
         self,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from nsplan.model.atoms import Atom, Literal
+from nsplan.model.atoms import Atom, Literal, atom_str
 from nsplan.model.domain import Domain
 from nsplan.model.formula import TRUE, Formula, conjoin
 from nsplan.model.task import Task
@@ -55,6 +55,14 @@ def lift_problem(domain: Domain, root: SList, src: Source, strict: bool = False)
     if ":init" in sections:
         facts.init(sections[":init"], init, numeric)
         src.consume(sections[":init"], 1)  # frees the facts' tree: large problems stay small
+        derived = domain.derived_predicates
+        if derived:
+            for fact in init:
+                if fact[0] in derived:
+                    raise check.semantic(
+                        f"init: {atom_str(fact)} sets derived predicate {fact[0]!r} "
+                        "(its atoms follow from the domain's :derived rules)"
+                    )
     if ":goal" not in sections:
         raise check.syntax(root, len(root), "')'", ("'(:goal ...)'",))
     goal_sec = sections[":goal"]

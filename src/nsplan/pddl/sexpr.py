@@ -24,8 +24,10 @@ from nsplan.errors import PDDLSyntaxError
 
 __all__ = ["Node", "SList", "Source", "parse_sexpr"]
 
-# A comment, or a parenthesis, or a word (anything up to whitespace, a parenthesis or ';').
-_TOKEN = re.compile(r";[^\n]*|([()]|[^\s();]+)")
+# A comment, or a parenthesis, or a word (anything up to whitespace, a parenthesis or ';'; a
+# '?' inside a word starts a new one: VAL and Fast Downward read `(aircraft?a)` as
+# `(aircraft ?a)`).
+_TOKEN = re.compile(r";[^\n]*|([()]|[^\s();][^\s();?]*)")
 _COMMENT = re.compile(r";[^\n]*")
 _CHUNK = 1 << 20
 _ASCII_LOWER = str.maketrans("ABCDEFGHIJKLMNOPQRSTUVWXYZ", "abcdefghijklmnopqrstuvwxyz")
@@ -133,9 +135,13 @@ def parse_sexpr(
     """Parse one PDDL text into its single top-level list, and the source for positions.
 
     PDDL is case-insensitive: the text is lower-cased (ASCII only, so that positions stay
-    where they were) and every name in the result is lower-case. Raises ``PDDLSyntaxError``
-    with line and column for unbalanced parentheses, an empty text or text after the end.
+    where they were) and every name in the result is lower-case. A UTF-8 byte-order mark
+    at the start is dropped (editors on Windows write one; VAL and Fast Downward read past
+    it). Raises ``PDDLSyntaxError`` with line and column for unbalanced parentheses, an
+    empty text or text after the end.
     """
+    if text.startswith("\ufeff"):
+        text = text[1:]
     lowered = text.lower() if text.isascii() else text.translate(_ASCII_LOWER)
     src = Source(lowered, name, text)
     root = _fast_build(lowered)
@@ -176,9 +182,12 @@ def _fast_build(text: str) -> SList | None:
     while start < len(text):
         stop = text.find("(", start + _CHUNK) if len(text) - start > _CHUNK else -1
         stop = len(text) if stop < 0 else stop
-        chunk = text[start:stop].replace("(", " ( ").replace(")", " ) ").split()
-        if chunk:
-            pieces.append('","'.join(chunk))
+        chunk = text[start:stop].replace("(", " ( ").replace(")", " ) ")
+        if "?" in chunk:
+            chunk = chunk.replace("?", " ?")  # `aircraft?a` is two words, as in _TOKEN
+        words = chunk.split()
+        if words:
+            pieces.append('","'.join(words))
         start = stop
     body = '"' + '","'.join(pieces) + '"'
     del pieces

@@ -9,7 +9,10 @@ greedy best-first search with helpful actions, as in LAMA; a finite ``weight`` i
 weighted A* (``f = g + weight * h``), slower but with shorter plans on small sub-problems.
 
 Conditional effects are not supported (the bitset transition has none): such a task gets
-``Status.UNSUPPORTED`` at once, so a caller can fall back to Fast Downward.
+``Status.UNSUPPORTED`` at once, so a caller can fall back to Fast Downward. Derived
+predicates are not either (a bitset state would need the axioms' fixpoint per state, and
+the masks would test derived atoms that no transition sets): a domain with ``(:derived
+...)`` rules gets ``Status.UNSUPPORTED`` before anything is ground.
 """
 
 from __future__ import annotations
@@ -220,13 +223,21 @@ class WeightedAStar:
         """Search ``task`` within ``budget``'s time (and this planner's state limit)."""
         start = self._clock()
         deadline = _INF if budget.time_s is None else start + budget.time_s
-        bt = BitsetTask(task)
-        stats: dict[str, int | float] = {"ground_actions": len(bt.actions)}
         config = (
             "gbfs(h=ff,preferred=helpful)"
             if self._weight == _INF
             else f"wastar(w={self._weight:g},h=ff)"
         )
+        if task.domain.axioms:
+            return PlanResult(
+                Status.UNSUPPORTED,
+                wall_time_s=self._clock() - start,
+                planner=self.name,
+                config=config,
+                message="derived predicates are not supported by the in-process search",
+            )
+        bt = BitsetTask(task)
+        stats: dict[str, int | float] = {"ground_actions": len(bt.actions)}
         if bt.conditional:
             return PlanResult(
                 Status.UNSUPPORTED,

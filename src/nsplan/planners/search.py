@@ -28,6 +28,7 @@ from nsplan.planners.base import Budget, PlanResult, Status
 
 if TYPE_CHECKING:
     from nsplan.model import Task
+    from nsplan.model.grounding import SuccessorGenerator
 
 _INF = float("inf")
 _Parents = dict[State, tuple[State, GroundAction] | None]
@@ -108,8 +109,7 @@ class BreadthFirstSearch(_StateSearch):
                     return stop[0], None, stop[1]
                 state = frontier.popleft()
                 expanded += 1
-                for action in succ.applicable(state):
-                    child = action.apply_unchecked(state)
+                for action, child in _successors(task, succ, state):
                     generated += 1
                     if child in parents:
                         continue
@@ -152,8 +152,7 @@ class GreedyBestFirstSearch(_StateSearch):
                     return stop[0], None, stop[1]
                 _, _, state = heapq.heappop(open_list)
                 expanded += 1
-                for action in succ.applicable(state):
-                    child = action.apply_unchecked(state)
+                for action, child in _successors(task, succ, state):
                     generated += 1
                     if child in parents:
                         continue
@@ -177,6 +176,11 @@ class FFHeuristic:
     Negative preconditions and deletes are ignored (the delete relaxation); each conditional
     effect becomes a relaxed operator of its own whose precondition joins the action's and
     the effect's. Atoms are numbered once per task so each evaluation works on ints.
+
+    Derived predicates are approximated: each conjunction of a ground rule's body (see
+    ``nsplan.model.axioms``) is a free relaxed operator needing its positive atoms
+    (negations ignored), so a derived goal costs what its basic support costs. Plans are
+    still exact: the search tests goals and applicability on derived states.
     """
 
     def __init__(self, task: Task) -> None:
@@ -194,6 +198,11 @@ class FFHeuristic:
                 if added:
                     pres.append(tuple(sorted(num(a) for a in condition)))
                     adds.append(tuple(sorted(num(a) for a in added)))
+        self._steps = len(pres)  # operators from here on are derived-predicate rules
+        if task.axioms is not None:
+            for needed, head in task.axioms.relaxed_rules():
+                pres.append(tuple(sorted(num(a) for a in needed)))
+                adds.append((num(head),))
         self._goal = tuple(sorted({num(lit.atom) for lit in task.goal if lit.positive}))
         self._negative_goal = tuple(lit.atom for lit in task.goal if not lit.positive)
         self._ids: Mapping[tuple[str, tuple[str, ...]], int] = ids
@@ -219,8 +228,10 @@ class FFHeuristic:
         missing = [len(p) for p in self._pres]
         op_cost = [0.0] * len(self._pres)
 
+        steps = self._steps
+
         def fire(op: int) -> None:
-            c = op_cost[op] + 1.0
+            c = op_cost[op] + (1.0 if op < steps else 0.0)  # a rule is free, not a step
             for a in self._adds[op]:
                 if c < cost.get(a, _INF):
                     cost[a] = c
@@ -256,10 +267,25 @@ class FFHeuristic:
                 if p not in marked and cost[p] > 0:
                     marked.add(p)
                     stack.append(p)
-        h = float(len(relaxed_plan))
+        h = float(sum(1 for op in relaxed_plan if op < steps))
         if h == 0 and any(a in state for a in self._negative_goal):
             return 1.0  # only negative goals are unmet: at least one step is needed
         return h
+
+
+def _successors(
+    task: Task, succ: SuccessorGenerator, state: State
+) -> list[tuple[GroundAction, State]]:
+    """Return each applicable action of ``state`` with its successor, in grounding order.
+
+    States hold basic atoms only; with derived predicates, applicability and conditional
+    effects are judged on the derived state and the successor drops the derived atoms
+    again, so equal basic states are one state.
+    """
+    if task.axioms is None:
+        return [(a, a.apply_unchecked(state)) for a in succ.applicable(state)]
+    full = task.derive(state)
+    return [(a, task.basic(a.apply_unchecked(full))) for a in succ.applicable(full)]
 
 
 def _extract(parents: _Parents, state: State) -> Plan:

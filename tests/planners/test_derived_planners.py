@@ -1,0 +1,79 @@
+"""Planners on domains with derived predicates: solved and validated, or UNSUPPORTED."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+
+from nsplan.model import Task, validate
+from nsplan.pddl import load_task, parse_task
+from nsplan.pipeline.search import WeightedAStar
+from nsplan.planners import BreadthFirstSearch, Budget, FastDownward, GreedyBestFirstSearch, Status
+from support import DATA
+
+DERIVED = DATA / "derived"
+CASES = ["blocksworld", "rooms"]
+#: Shortest plan lengths. Rooms: the fixture's plan has 7 steps, but walking to r3 and
+#: closing both of its doors leaves one room to light (6 steps).
+SHORTEST = {"blocksworld": 6, "rooms": 6}
+
+
+def _task(folder: str) -> Task:
+    return load_task(DERIVED / folder / "domain.pddl", DERIVED / folder / "p01.pddl")
+
+
+@pytest.mark.parametrize("folder", CASES)
+def test_breadth_first_finds_a_shortest_valid_plan(folder: str) -> None:
+    """BFS judges applicability and goals on derived states: shortest, valid plans."""
+    task = _task(folder)
+    result = BreadthFirstSearch().solve(task, Budget(60.0))
+    assert result.status is Status.SOLVED_OPTIMAL, result.message
+    assert result.plan is not None
+    report = validate(task, result.plan)
+    assert report.valid, report.describe()
+    assert len(result.plan) == SHORTEST[folder]
+
+
+@pytest.mark.parametrize("folder", CASES)
+def test_greedy_search_finds_a_valid_plan(folder: str) -> None:
+    """GBFS with h_FF (derived atoms relaxed approximately) still returns valid plans."""
+    task = _task(folder)
+    result = GreedyBestFirstSearch().solve(task, Budget(60.0))
+    assert result.status is Status.SOLVED_SATISFICING, result.message
+    assert result.plan is not None
+    assert validate(task, result.plan).valid
+
+
+def test_breadth_first_proves_a_derived_goal_unreachable() -> None:
+    """Contradictory derived goals: the reachable state space is exhausted."""
+    task = _task("rooms")
+    problem = (DERIVED / "rooms" / "p01.pddl").read_text()
+    # `danger` (a reachable room is dark) and `safe` (every room is lit or isolated)
+    # exclude each other; each alone is reachable.
+    goal = "(:goal (and (danger) (safe)))"
+    impossible = parse_task(task.domain_pddl, problem[: problem.index("(:goal")] + goal + ")")
+    result = BreadthFirstSearch().solve(impossible, Budget(60.0))
+    assert result.status is Status.UNSOLVABLE, result.message
+
+
+def test_bitset_search_refuses_derived_predicates() -> None:
+    """The pipeline's bitset search says UNSUPPORTED at once, so callers can fall back."""
+    result = WeightedAStar(weight=float("inf")).solve(_task("blocksworld"), Budget(10.0))
+    assert result.status is Status.UNSUPPORTED
+    assert "derived predicates" in result.message
+    assert WeightedAStar().solve(_task("rooms"), Budget(10.0)).status is Status.UNSUPPORTED
+
+
+@pytest.mark.parametrize("folder", CASES)
+def test_lama_first_solves_and_nsplan_accepts_its_plan(
+    make_fd: Callable[..., FastDownward], folder: str
+) -> None:
+    """Fast Downward evaluates the axioms natively; its plan passes nsplan's validator."""
+    task = _task(folder)
+    result = make_fd("lama-first").solve(task, Budget(60.0))
+    assert result.status is Status.SOLVED_SATISFICING, result.message
+    assert result.plan is not None
+    report = validate(task, result.plan)
+    assert report.valid, report.describe()
+    assert result.cost == report.cost
