@@ -214,3 +214,11 @@ def test_fast_closure_equals_the_naive_fixpoint_on_random_states(objects: int) -
         for _ in range(40):
             state = frozenset(a for a in basic if rng.random() < 0.4) | task.static_facts
             assert task.derive(state) == _naive_derive(task, state)
+
+
+def test_a_subproblem_from_a_derived_state_keeps_basic_atoms() -> None:
+    """``with_problem(init=derive(s))`` drops the derived atoms, so its text reads back."""
+    task = _task("blocksworld")
+    sub = task.with_problem(init=task.derive(task.init), name="sub")
+    assert sub.init == task.init
+    assert parse_task(task.domain_pddl, sub.problem_pddl()).init == task.init

@@ -275,12 +275,20 @@ class Task:
         """Return the task with the same domain and objects but a new init and/or goal.
 
         A new ``goal`` replaces the whole goal, ``goal_condition`` included. The grounding
-        memo is shared through the domain (same objects, same memo), not copied here.
+        memo is shared through the domain (same objects, same memo), not copied here. Derived
+        atoms in ``init`` (a state from ``derive``) are dropped: an init holds basic atoms,
+        and its problem text must read back.
         """
+        new_init = self.init
+        if init is not None:
+            derived = self.domain.derived_predicates
+            new_init = (
+                frozenset(a for a in init if a[0] not in derived) if derived else frozenset(init)
+            )
         return replace(
             self,
             name=name if name is not None else self.name,
-            init=frozenset(init) if init is not None else self.init,
+            init=new_init,
             goal=tuple(goal) if goal is not None else self.goal,
             goal_condition=self.goal_condition if goal is None else None,
             _memo={"grounding": self._grounding},
