@@ -77,3 +77,23 @@ def test_lama_first_solves_and_nsplan_accepts_its_plan(
     report = validate(task, result.plan)
     assert report.valid, report.describe()
     assert result.cost == report.cost
+
+
+_OR_DOMAIN = """(define (domain o) (:requirements :strips :disjunctive-preconditions)
+  (:predicates (a) (b) (done))
+  (:action go :parameters () :precondition (or (a) (b)) :effect (done)))"""
+
+
+@pytest.mark.parametrize(
+    ("goal", "reason"),
+    [("(done)", "non-conjunctive preconditions"), ("(or (a) (done))", "non-conjunctive goals")],
+)
+def test_bitset_search_refuses_what_its_masks_cannot_test(goal: str, reason: str) -> None:
+    """An ``or`` precondition or goal is UNSUPPORTED, not ignored (it returned an invalid
+    plan, ``(go)`` with neither ``a`` nor ``b``, and the empty plan for the ``or`` goal)."""
+    domain = _OR_DOMAIN if goal == "(done)" else _OR_DOMAIN.replace("(or (a) (b))", "(b)")
+    task = parse_task(domain, f"(define (problem p) (:domain o) (:init) (:goal {goal}))")
+    for weight in (1.0, float("inf")):
+        result = WeightedAStar(weight=weight).solve(task, Budget(10.0))
+        assert result.status is Status.UNSUPPORTED, result.plan
+        assert reason in result.message

@@ -8,8 +8,10 @@ planning graph on the same numbering. ``weight = inf`` (what the pipeline uses) 
 greedy best-first search with helpful actions, as in LAMA; a finite ``weight`` is eager
 weighted A* (``f = g + weight * h``), slower but with shorter plans on small sub-problems.
 
-Conditional effects are not supported (the bitset transition has none): such a task gets
-``Status.UNSUPPORTED`` at once, so a caller can fall back to Fast Downward. Derived
+Conditional effects are not supported (the bitset transition has none), nor are
+preconditions and goals that are not conjunctions of literals (the masks cannot test an
+``or``): such a task gets ``Status.UNSUPPORTED`` at once, so a caller can fall back to
+Fast Downward. Derived
 predicates are not either (a bitset state would need the axioms' fixpoint per state, and
 the masks would test derived atoms that no transition sets): a domain with ``(:derived
 ...)`` rules gets ``Status.UNSUPPORTED`` before anything is ground.
@@ -238,13 +240,24 @@ class WeightedAStar:
             )
         bt = BitsetTask(task)
         stats: dict[str, int | float] = {"ground_actions": len(bt.actions)}
-        if bt.conditional:
+        # The masks test conjunctions of literals only: a disjunctive or quantified
+        # precondition or goal would be ignored, and the plan invalid.
+        refused = (
+            "conditional effects"
+            if bt.conditional
+            else "non-conjunctive preconditions (or, imply, forall, exists)"
+            if any(act.condition is not None for act in bt.actions)
+            else "non-conjunctive goals (or, imply, forall, exists)"
+            if task.goal_condition is not None
+            else None
+        )
+        if refused is not None:
             return PlanResult(
                 Status.UNSUPPORTED,
                 wall_time_s=self._clock() - start,
                 planner=self.name,
                 config=config,
-                message="conditional effects are not supported by the in-process search",
+                message=f"{refused} are not supported by the in-process search",
             )
         search = self._gbfs if self._weight == _INF else self._search
         status, plan, message = search(bt, deadline, stats)
