@@ -241,3 +241,26 @@ def test_bench_says_and_records_how_many_problems_are_distinct(
     ]
     table = (run_dir / "report" / "table.md").read_text(encoding="utf-8")
     assert "| blocksworld-new | 2 | fd:alias=lama-first | 3 | 2 | 100% (3/3) |" in table
+
+
+def test_the_paper_preset_gives_the_decomposition_the_whole_budget() -> None:
+    """nsplan's symbolic bounds the LLM decomposition to a share of the limit (then plans
+    the undivided goal); the preset's Symbolic LLM planner does not, as in the paper."""
+    from nsplan.bench.config import PRESETS
+    from nsplan.domains import get_domain
+    from nsplan.pddl import parse_task
+    from nsplan.pipeline.methods import PAPER_SYMBOLIC, make_method
+    from nsplan.planners import Budget
+
+    assert PAPER_SYMBOLIC in PRESETS["paper"]["methods"]
+    domain = get_domain("gripper-new")
+    task = parse_task(domain.domain_pddl, domain.generate(2, 0, 0).problem_pddl)
+    shares = {}
+    for spec in (PAPER_SYMBOLIC + ",decomposer=agenda", "symbolic:decomposer=agenda"):
+        result = make_method(spec).solve(task, Budget(time_s=60))
+        assert result.solved
+        shares[spec] = result.details["trace"]["budget"]["decomposition_share"]
+    assert shares == {
+        PAPER_SYMBOLIC + ",decomposer=agenda": None,
+        "symbolic:decomposer=agenda": 0.25,
+    }

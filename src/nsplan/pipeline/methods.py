@@ -28,7 +28,8 @@ else), the spec ``--preset paper`` uses. docs/bench.md lists every difference.
 Budget shares. A method with a symbolic fallback (``symbolic`` and ``auto``, whose subgoal
 planner can take the undivided goal; ``mcts`` with ``fallback=symbolic``) gives its model
 stages a bounded share of the time limit: the decomposition at most ``DECOMPOSITION_SHARE``
-of it (then the undivided goal), each MCTS sub-problem's sampling at most
+of it (then the undivided goal; ``decomposition-share=1`` lifts it, as ``PAPER_SYMBOLIC``
+does), each MCTS sub-problem's sampling at most
 ``nsplan.mcts.planner.MODEL_SHARE`` of that sub-problem's time (then the symbolic planner). So a
 model that is slow under load cannot spend the time the symbolic planner needed. Without a
 fallback (the paper's ``mcts``) the model may use the whole budget, and a decomposition that
@@ -105,10 +106,15 @@ _MCTS: dict[str, _Param] = {
     "tree_dir": _Param(str, None),
 }
 
+#: The share of the time limit the LLM decomposition may use before the undivided goal is
+#: planned instead (nsplan's budget; 1 = no share: the decomposition may use it all and a
+#: decomposition that runs out of time fails the run, as in the paper).
+_SHARE = _Param(float, DECOMPOSITION_SHARE, low=0.01, high=1.0)
+
 #: The paper's Symbolic LLM planner: the model decomposes, Fast Downward (lama-first, a
 #: complete satisficing configuration: the paper names none for its subgoal planner, and
 #: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else.
-PAPER_SYMBOLIC = "symbolic:eliminate=false,max-depth=0,planner=fd"
+PAPER_SYMBOLIC = "symbolic:decomposition-share=1,eliminate=false,max-depth=0,planner=fd"
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,10 +192,11 @@ def _wrap(
     has_fallback: bool = True,
 ) -> NeuroSymbolicPlanner:
     """Build the pipeline; ``has_fallback``: a symbolic planner can take the undivided goal."""
+    share = p.get("decomposition_share", DECOMPOSITION_SHARE) if has_fallback else None
     return NeuroSymbolicPlanner(
         decomposer,
         sub,
-        decomposition_share=DECOMPOSITION_SHARE if has_fallback else None,
+        decomposition_share=None if share is None or share >= 1.0 else share,
         max_depth=p["max_depth"],
         subgoal_time_s=p["subgoal_time"],
         eliminate=p["eliminate"],
@@ -356,6 +363,7 @@ METHODS: dict[str, _Method] = {
             "planner": _Param(str, "auto", ("auto", "search", "fd")),
             "improve": _Param(int, 0, low=0, high=1_000_000),
             "alias": _Param(str, "lama-first"),
+            "decomposition_share": _SHARE,
             **_COMMON,
         },
         _build_symbolic,
@@ -366,6 +374,7 @@ METHODS: dict[str, _Method] = {
             "decomposer": _DECOMP,
             "alias": _Param(str, "lama-first"),
             "mcts": _Param(bool, True),
+            "decomposition_share": _SHARE,
             **_COMMON,
             **_MCTS,
         },
