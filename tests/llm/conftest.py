@@ -65,7 +65,8 @@ def sleeps() -> list[float]:
 
 @pytest.fixture
 def tmp_cache(tmp_path: os.PathLike[str]) -> str:
-    """A fresh cache file path."""
+    """A fresh cache file path, in a folder that exists (``--cache`` makes no folder)."""
+    os.makedirs(os.path.join(str(tmp_path), "cache"), exist_ok=True)
     return os.path.join(str(tmp_path), "cache", "llm.sqlite3")
 
 

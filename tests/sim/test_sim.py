@@ -130,6 +130,57 @@ def test_other_domains_reach_their_goal(name: str, tmp_path: Path) -> None:
     assert (tmp_path / "scene.png").is_file()
 
 
+def test_the_untyped_ipc_fixture_reaches_its_goal(tmp_path: Path) -> None:
+    """The IPC-2000 4-operator form declares no types: every object is a block (issue 19)."""
+    from nsplan.model import read_plan
+    from support import DATA, fixture_task
+
+    task = fixture_task("blocksworld", "p01")
+    plan = read_plan(DATA / "blocksworld" / "p01.plan")
+    outcome = simulate(task, plan, tmp_path / "out", video=False)
+    assert outcome.goal_holds, (outcome.failure, outcome.unmet_goals)
+    assert outcome.steps_executed == len(plan)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{"fps": 0.0}, {"fps": float("nan")}, {"fps": 1e9}, {"step_time_limit_s": float("nan")}],
+)
+def test_unusable_rates_and_limits_are_refused_before_any_file(
+    options: dict[str, float], tmp_path: Path
+) -> None:
+    """A frame rate outside 1..120 or a limit that is not a finite number writes nothing."""
+    from nsplan.errors import ConfigError
+
+    task, plan = problem("blocksworld-new", 3)
+    with pytest.raises(ConfigError):
+        simulate(task, plan, tmp_path / "out", **options)  # type: ignore[arg-type]
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_failed_run_removes_what_it_wrote(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run that raises takes its files with it; a folder's earlier files stay."""
+    import nsplan.sim.run as run
+
+    def perceive_then_fail(*args: object, **kwargs: object) -> list[str]:
+        run_perceive(*args, **kwargs)
+        raise RuntimeError("the scene broke")
+
+    run_perceive = run._perceive
+    monkeypatch.setattr(run, "_perceive", perceive_then_fail)
+    task, plan = problem("blocksworld-new", 3)
+    for out in (tmp_path / "new", tmp_path / "old"):
+        if out.name == "old":
+            out.mkdir()
+            (out / "mine.txt").write_text("kept\n")
+        with pytest.raises(RuntimeError, match="the scene broke"):
+            simulate(task, plan, out, video=False)
+    assert not (tmp_path / "new").exists()
+    assert sorted(p.name for p in (tmp_path / "old").iterdir()) == ["mine.txt"]
+
+
 @pytest.mark.slow
 def test_two_arms_share_the_work(three_blocks: tuple, tmp_path: Path) -> None:
     """With two arms the 3-block plan still reaches the goal, the outcome records both arms."""

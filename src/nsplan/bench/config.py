@@ -18,6 +18,7 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from nsplan.bench.methods import MethodSpec, parse_methods, resolve
@@ -167,7 +168,38 @@ class BenchConfig:
             raise ConfigError(f"--seed must be >= 0, got {self.seed}")
         if self.cache_mode not in ("rw", "replay", "off"):
             raise ConfigError(f"--cache-mode must be rw, replay or off, not {self.cache_mode!r}")
+        if not any(self.sizes(d) for d in self.domains):
+            smallest = ", ".join(f"{d} from {get_domain(d).min_n}" for d in self.domains)
+            asked = ",".join(str(n) for n in self.ns or ())
+            raise ConfigError(
+                f"the sweep has no runs: no domain takes the sizes --n {asked} ({smallest})"
+            )
         object.__setattr__(self, "resolved_llm", self._resolve_llm())
+
+    def check_cache(self) -> None:
+        """Raise ConfigError, before any run, for a ``--cache`` file the runs cannot use.
+
+        Each run opens the cache in its own worker; a folder or a file that is not a cache
+        would otherwise fail every run, one record at a time.
+        """
+        if self.cache is None or self.cache_mode == "off":
+            return
+        from nsplan.errors import CacheError
+        from nsplan.llm import LLMCache
+
+        path = Path(self.cache).expanduser()
+        if path.is_dir():
+            raise ConfigError(f"--cache {path}: is a folder; give the cache file")
+        if not path.exists():
+            if self.cache_mode == "replay":
+                raise ConfigError(f"--cache {path}: no such file (replay reads an existing one)")
+            if not path.parent.is_dir():
+                raise ConfigError(f"--cache {path}: the folder {path.parent} does not exist")
+            return
+        try:
+            LLMCache(path, readonly=True).close()
+        except CacheError as exc:
+            raise ConfigError(f"--cache {path}: {exc}") from exc
 
     @classmethod
     def build(

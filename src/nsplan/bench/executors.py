@@ -36,7 +36,7 @@ from nsplan.bench.work import failure_record
 from nsplan.errors import ConfigError
 from nsplan.external.process import child_setup
 
-__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "hard_limit_s"]
+__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "check_scheduler_address", "hard_limit_s"]
 
 OnRecord = Callable[[dict[str, Any]], None]
 
@@ -229,11 +229,38 @@ def run_isolated(item_record: dict[str, Any]) -> dict[str, Any]:
     return records[0]
 
 
+#: Address schemes of a Dask scheduler that ``--scheduler`` takes.
+_SCHEDULER_SCHEMES = ("tcp", "tls")
+
+
+def check_scheduler_address(address: str) -> None:
+    """Raise ConfigError unless ``address`` reads ``tcp://HOST:PORT`` (or ``tls://``).
+
+    Checked when the executor is made, so a mistyped address is refused before a run
+    folder is created, not when the first item is submitted.
+    """
+    from urllib.parse import urlsplit
+
+    bad = ConfigError(f"--scheduler {address!r}: give a Dask scheduler address, tcp://HOST:PORT")
+    try:
+        parts = urlsplit(address)
+        port = parts.port
+    except ValueError:
+        raise bad from None
+    if parts.scheme not in _SCHEDULER_SCHEMES or not parts.hostname or not port:
+        raise bad
+    if parts.path not in ("", "/") or parts.query or parts.fragment:
+        raise bad
+
+
 @dataclass
 class DaskExecutor:
     """Submit items to a Dask distributed cluster at ``address`` (``tcp://HOST:PORT``)."""
 
     address: str
+
+    def __post_init__(self) -> None:
+        check_scheduler_address(self.address)
 
     def run(self, items: Iterable[WorkItem], on_record: OnRecord) -> None:
         """Submit every item; records arrive as the cluster finishes them."""

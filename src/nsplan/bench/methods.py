@@ -97,8 +97,18 @@ def resolve(spec: MethodSpec) -> ResolvedMethod:
 
 def check_methods(specs: tuple[MethodSpec, ...]) -> None:
     """Raise ConfigError, before anything runs, for a method, parameter or value not valid."""
+    from nsplan.planners.fast_downward import CONFIGS
+
     for spec in specs:
-        resolve(spec)
+        resolved = resolve(spec)
+        # The registry checks the alias's type only; Fast Downward refuses an unknown one
+        # when a run starts, which would make every run of the method a failed record.
+        alias = resolved.params.get("alias")
+        if alias is not None and alias not in CONFIGS:
+            known = ", ".join(sorted(CONFIGS))
+            raise ConfigError(
+                f"method {spec.label!r}: unknown Fast Downward alias {alias!r}; known: {known}"
+            )
 
 
 def build_planner(

@@ -11,6 +11,7 @@ read the file. Reports read the records alone.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -44,8 +45,39 @@ def read_records(path: Path) -> list[dict[str, Any]]:
             raise InputError(f"{path}: line {number} is not a JSON record: {exc}") from exc
         if not isinstance(record, dict) or "key" not in record:
             raise InputError(f"{path}: line {number} is not an nsplan bench record")
+        problem = _field_problem(record)
+        if problem is not None:
+            raise InputError(f"{path}: line {number}: {problem}")
         records.append(record)
     return records
+
+
+#: Fields a report computes with: integers (null allowed but for ``n``), and numbers that may
+#: be null (not measured).
+_INT_FIELDS = ("n", "index", "seed", "plan_length", "optimal_length")
+_NUMBER_FIELDS = ("time_total_s", "prompt_tokens", "completion_tokens")
+
+
+def _field_problem(record: dict[str, Any]) -> str | None:
+    """Say what is wrong with a field the report computes with, or return None.
+
+    JSON gives ``NaN`` and ``"three"`` as readily as ``3``; caught here, they are named by
+    line and field instead of surfacing as a traceback (or a silent NaN) in a report.
+    """
+    for name in _INT_FIELDS:
+        if name not in record or (record[name] is None and name != "n"):
+            continue
+        value = record[name]
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"field {name!r} must be an integer, not {json.dumps(value)}"
+    for name in _NUMBER_FIELDS:
+        value = record.get(name)
+        if value is None:
+            continue
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not number or not math.isfinite(value):
+            return f"field {name!r} must be a finite number or null, not {json.dumps(value)}"
+    return None
 
 
 class RecordStore:

@@ -43,3 +43,35 @@ def bounded_int(low: int, high: int) -> Callable[[str], int]:
 
     parse.__name__ = f"integer in [{low}, {high}]"  # argparse names the type in some errors
     return parse
+
+
+def bounded_float(low: float, high: float) -> Callable[[str], float]:
+    """Return an argparse type for a finite number in [low, high] (never nan or inf)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not (math.isfinite(value) and low <= value <= high):
+            raise argparse.ArgumentTypeError(f"must be between {low:g} and {high:g}, got {text}")
+        return value
+
+    parse.__name__ = f"number in [{low:g}, {high:g}]"
+    return parse
+
+
+def positive_float(high: float) -> Callable[[str], float]:
+    """Return an argparse type for a finite number in (0, high]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not (math.isfinite(value) and 0 < value <= high):
+            raise argparse.ArgumentTypeError(f"must be a number in (0, {high:g}], got {text}")
+        return value
+
+    parse.__name__ = f"number in (0, {high:g}]"
+    return parse

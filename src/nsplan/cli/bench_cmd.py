@@ -93,6 +93,7 @@ def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         cache_mode=args.cache_mode,
     )
     check_methods(config.methods)
+    config.check_cache()
     executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.jobs)
     total = len(config.items())
     print(

@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
+from nsplan.cli.argtypes import bounded_int
 from nsplan.cli.exit_codes import ExitCode
 from nsplan.errors import ConfigError
 from nsplan.llm import (
@@ -34,6 +35,10 @@ from nsplan.llm import (
 __all__ = ["ENV_CACHE", "add_llm_arguments", "cache_path", "model_from_args", "register"]
 
 ENV_CACHE = "NSPLAN_CACHE"
+#: Bounds of ``llm complete``: every sample and token is held in memory (and in the cache),
+#: so 10^8 samples ran for minutes and took 23 GB before failing.
+MAX_SAMPLES = 1000
+MAX_TOKENS = 65536
 _DEFAULT_CACHE = "$XDG_CACHE_HOME/nsplan/llm.sqlite3, else ~/.cache/nsplan/llm.sqlite3"
 
 
@@ -96,13 +101,21 @@ def model_from_args(
 
     The caller owns the result and should ``close()`` it.
     """
-    model = make_model(args.llm, base_url=args.llm_base_url, env=env)
     mode = CacheMode.parse(getattr(args, "cache_mode", CacheMode.OFF.value))
+    path = cache_path(args, env)
+    if mode is not CacheMode.OFF and getattr(args, "cache", None) and not path.parent.is_dir():
+        # A mistyped --cache folder is refused before the model loads; the default is made.
+        raise ConfigError(f"--cache {path}: the folder {path.parent} does not exist")
+    model = make_model(args.llm, base_url=args.llm_base_url, env=env)
     if mode is CacheMode.OFF:
         return model
     # Replay only reads: open read-only, so a cache in a read-only folder replays, and a
     # mistyped path is reported instead of becoming an empty database.
-    cache = LLMCache(cache_path(args, env), readonly=mode is CacheMode.REPLAY)
+    try:
+        cache = LLMCache(path, readonly=mode is CacheMode.REPLAY)
+    except BaseException:
+        model.close()
+        raise
     return CachedModel(model, cache, mode)
 
 
@@ -129,10 +142,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     complete.add_argument("prompt", metavar="PROMPT", help="the prompt text")
     add_llm_arguments(complete)
     sampling = complete.add_argument_group("sampling")
-    sampling.add_argument("-n", type=int, default=1, metavar="N", help="samples (default 1)")
+    sampling.add_argument(
+        "-n",
+        type=bounded_int(1, MAX_SAMPLES),
+        default=1,
+        metavar="N",
+        help=f"samples, 1..{MAX_SAMPLES} (default 1)",
+    )
     sampling.add_argument("--temperature", type=float, default=1.0, metavar="T", help="default 1.0")
     sampling.add_argument("--top-p", type=float, default=1.0, metavar="P", help="default 1.0")
-    sampling.add_argument("--max-tokens", type=int, default=128, metavar="N", help="default 128")
+    sampling.add_argument(
+        "--max-tokens",
+        type=bounded_int(1, MAX_TOKENS),
+        default=128,
+        metavar="N",
+        help=f"1..{MAX_TOKENS} (default 128)",
+    )
     sampling.add_argument(
         "--seed",
         type=int,

@@ -7,10 +7,15 @@ same in every command.
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
+
+from nsplan.errors import ConfigError
 
 if TYPE_CHECKING:
     from nsplan.llm import Progress
@@ -54,6 +59,46 @@ def print_json_error(record: dict[str, Any], exit_code: int, out: TextIO) -> Non
 def usage_error_record(message: str) -> dict[str, Any]:
     """Describe a command-line usage error in the shape of ``NsplanError.to_record()``."""
     return {"type": "UsageError", "message": message, "file": None, "line": None, "column": None}
+
+
+def _probe_folder(folder: Path, option: str, path: Path) -> None:
+    """Create and remove a hidden file in ``folder``: permission bits do not tell the whole
+    story (root ignores them, a read-only mount does not show in them)."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".nsplan.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise ConfigError(
+            f"{option} {path}: cannot create a file in {folder} ({exc.strerror or exc})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def check_output_file(path: str | Path, option: str) -> None:
+    """Raise ``ConfigError`` unless a file can be written at ``path`` (before any work)."""
+    target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"{option} {path}: is a folder; give a file name")
+    folder = target.parent
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise ConfigError(f"{option} {path}: the folder {folder} {what}")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise ConfigError(f"{option} {path}: the file is not writable")
+    _probe_folder(folder, option, target)
+
+
+def check_output_dir(path: str | Path, option: str) -> None:
+    """Raise ``ConfigError`` unless the folder ``path`` exists writable or can be made."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise ConfigError(f"{option} {path}: is a file, not a folder")
+    existing = target
+    while not existing.exists():  # the nearest ancestor that exists must take a new folder
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{option} {path}: {existing} is not a folder")
+    _probe_folder(existing, option, target)
 
 
 def is_terminal(stream: TextIO) -> bool:

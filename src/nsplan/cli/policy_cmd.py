@@ -11,7 +11,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
+from nsplan.cli.argtypes import bounded_int, positive_float
 from nsplan.cli.exit_codes import ExitCode
+from nsplan.cli.output import check_output_file
 from nsplan.errors import ConfigError
 from nsplan.policy.heldout import (
     SHIPPED_PROBLEMS,
@@ -54,11 +56,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     train.add_argument("--examples", type=Path, metavar="FILE.jsonl", help="existing examples")
     _data_options(train)
     budget = train.add_mutually_exclusive_group()
-    budget.add_argument("--hours", type=float, help="budget in hours at the reference rate")
+    budget.add_argument(
+        "--hours", type=positive_float(1000), help="budget in hours at the reference rate"
+    )
     budget.add_argument("--tokens", type=int, help="budget in trained tokens")
     train.add_argument("--rank", type=int, default=16)
     train.add_argument("--alpha", type=int, default=32)
-    train.add_argument("--lr", type=float, default=3e-4)
+    train.add_argument("--lr", type=positive_float(1.0), default=3e-4, help="in (0, 1]")
     train.add_argument("--train-seed", type=int, default=0, help="seed of order and init")
     train.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     train.set_defaults(run=run_train)
@@ -86,12 +90,12 @@ def _data_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--secondary",
-        type=int,
+        type=bounded_int(0, 10_000),
         default=SHIPPED_SECONDARY,
         help="problems per size for subgoals and formulation examples",
     )
     p.add_argument("--seed", type=int, default=SHIPPED_SEED, help="first training seed (>= 1000)")
-    p.add_argument("--jobs", type=int, default=1, help="processes making examples")
+    p.add_argument("--jobs", type=bounded_int(1, 256), default=1, help="processes making examples")
 
 
 def _problems(args: argparse.Namespace) -> dict[str, int]:
@@ -176,6 +180,7 @@ def run_data(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise ConfigError(f"--out {args.out}: the folder {args.out.parent} does not exist")
     if args.out.is_dir():
         raise ConfigError(f"--out {args.out} is a folder; name the .jsonl file to write")
+    check_output_file(args.out, "--out")  # an unwritable file is bad input, found now
     record = _write_data(args, args.out, err)
     print(json.dumps(record, sort_keys=True), file=out)
     return ExitCode.OK

@@ -7,6 +7,9 @@ import json
 from pathlib import Path
 from typing import TextIO
 
+from nsplan.cli.argtypes import bounded_float, seconds
+from nsplan.cli.output import check_output_dir, check_output_file
+from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.errors import ConfigError
 from nsplan.model import read_plan
 from nsplan.pddl import load_task
@@ -77,9 +80,14 @@ def register_simulate(subparsers: argparse._SubParsersAction) -> None:  # type: 
     p.add_argument("--out", default="sim", metavar="DIR", help="output directory (default sim)")
     p.add_argument("--no-video", action="store_true", help="do not render a video")
     p.add_argument("--arms", type=int, choices=(1, 2), default=1, help="Blocksworld arms")
-    p.add_argument("--fps", type=float, default=6.0, help="video frames per simulated second")
     p.add_argument(
-        "--step-time-limit", type=float, default=60.0, metavar="S", help="wall s per primitive"
+        "--fps",
+        type=bounded_float(1, 120),
+        default=6.0,
+        help="video frames per simulated second, 1..120 (default 6)",
+    )
+    p.add_argument(
+        "--step-time-limit", type=seconds, default=60.0, metavar="S", help="wall s per primitive"
     )
     p.add_argument("--json", action="store_true", help="print outcome.json")
     p.set_defaults(run=run_simulate)
@@ -89,6 +97,8 @@ def run_program(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Translate, check and write (or print) the robot program."""
     from nsplan.robot import translate
 
+    if args.output:
+        check_output_file(args.output, "-o")  # before translating: never lose the program
     task = load_task(args.domain, args.problem)
     plan = read_plan(args.plan)
     model = None
@@ -121,20 +131,30 @@ def run_program(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 
 def run_simulate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    """Simulate and print the verdict; 0 if the goal holds physically, else 1."""
+    """Simulate and print the verdict; 0 if the goal holds physically, else 1.
+
+    On SIGTERM, SIGHUP or Ctrl-C the run stops, what it wrote is removed (``simulate``
+    cleans up on any error), and the exit code is 128 + the signal.
+    """
     from nsplan.sim import simulate
 
+    check_output_dir(args.out, "--out")
     task = load_task(args.domain, args.problem)
     plan = read_plan(args.plan)
-    outcome = simulate(
-        task,
-        plan,
-        Path(args.out),
-        video=not args.no_video,
-        arms=args.arms,
-        step_time_limit_s=args.step_time_limit,
-        fps=args.fps,
-    )
+    try:
+        with interruptible():
+            outcome = simulate(
+                task,
+                plan,
+                Path(args.out),
+                video=not args.no_video,
+                arms=args.arms,
+                step_time_limit_s=args.step_time_limit,
+                fps=args.fps,
+            )
+    except Interrupted as exc:
+        print(f"nsplan: {exc}", file=err)
+        return exc.exit_code
     if args.json:
         print(json.dumps(outcome.to_record(), indent=2), file=out)
     else:

@@ -203,7 +203,22 @@ class LLMCache:
             time.sleep(pause)
             pause = min(pause * 2, 0.25)
 
+    def _absent_sidecars(self) -> list[Path]:
+        """Return the -wal and -shm files that do not exist yet (opening may make them)."""
+        sidecars = (Path(f"{self._path}-wal"), Path(f"{self._path}-shm"))
+        return [p for p in sidecars if not p.exists()]
+
+    @staticmethod
+    def _remove(made: list[Path]) -> None:
+        """Remove the -wal and -shm files that opening a refused file made beside it."""
+        for path in made:
+            try:
+                path.unlink(missing_ok=True)
+            except OSError:
+                pass
+
     def _connect(self, busy_timeout_s: float) -> sqlite3.Connection:
+        made = self._absent_sidecars()
         try:
             conn = sqlite3.connect(
                 self._path, timeout=busy_timeout_s, isolation_level=None, check_same_thread=False
@@ -221,7 +236,11 @@ class LLMCache:
                 conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = NORMAL")  # durable enough with WAL, much faster
             self._check_writable(conn)
-        except (CacheCorruptError, ConfigError):
+        except CacheCorruptError:
+            conn.close()
+            self._remove(made)
+            raise
+        except ConfigError:
             conn.close()
             raise
         except sqlite3.DatabaseError as exc:
@@ -230,6 +249,7 @@ class LLMCache:
                 raise _Locked(str(exc)) from exc
             if _is_access_error(exc):
                 raise self._not_writable(exc) from exc
+            self._remove(made)
             raise self._corrupt("is not a valid SQLite database", exc) from exc
         return conn
 
@@ -256,6 +276,7 @@ class LLMCache:
         if any, is then not seen: such entries read as misses, never as damaged ones).
         """
         uri = self._path.resolve().as_uri()
+        made = self._absent_sidecars()
         last: sqlite3.Error | None = None
         for query in ("?mode=ro", "?mode=ro&immutable=1"):
             try:
@@ -275,12 +296,14 @@ class LLMCache:
                 self._check_schema(conn, tables)
             except CacheCorruptError:
                 conn.close()
+                self._remove(made)
                 raise
             except sqlite3.DatabaseError as exc:
                 conn.close()
                 if _is_access_error(exc) or _is_lock_error(exc):
                     last = exc
                     continue
+                self._remove(made)
                 raise self._corrupt("is not a valid SQLite database", exc) from exc
             return conn
         raise CacheError(f"cannot open the cache {self._path} for reading: {last}")

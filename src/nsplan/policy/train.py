@@ -64,6 +64,8 @@ class TrainConfig:
             raise ConfigError(f"the token budget must be positive, got {self.tokens}")
         if self.threads < 1:
             raise ConfigError(f"threads must be at least 1, got {self.threads}")
+        if not (math.isfinite(self.lr) and 0 < self.lr <= 1):
+            raise ConfigError(f"the learning rate must lie in (0, 1], got {self.lr}")
         if self.rank < 1 or self.alpha < 1:
             raise ConfigError("rank and alpha must be positive")
         if "plan" not in self.mix or self.mix["plan"] <= 0:

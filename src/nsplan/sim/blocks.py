@@ -85,7 +85,9 @@ class BlocksScene:
         self.world = world
         self.task = task
         pb, cid = world.pb, world.client
-        self.blocks = tuple(task.objects_of_type.get("block", ()))
+        # The IPC-2000 form is untyped (every object is a block); the typed ones say ``block``.
+        types = task.objects_of_type
+        self.blocks = tuple(types.get("block") or types.get("object", ()))
         self.named = bool(task.objects_of_type.get("position", ()))
         init = task.init
         if self.named:

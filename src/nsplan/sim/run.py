@@ -9,6 +9,8 @@ from the simulated world, not by trusting that the primitives did what they were
 from __future__ import annotations
 
 import json
+import math
+import shutil
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -24,6 +26,9 @@ from nsplan.sim.outcome import SimFailure, SimOutcome
 from nsplan.sim.world import ExecutionFailure, RenderSettings, World
 
 DEFAULT_STEP_TIME_LIMIT_S = 60.0
+#: Video frames per simulated second: below 1 a primitive gets no frame, and far above the
+#: renderer's rate (120) a run spends minutes rendering frames nobody can tell apart.
+FPS_RANGE = (1.0, 120.0)
 SCENE_SIZE = (640, 480)
 
 
@@ -74,22 +79,30 @@ class Scene(Protocol):
         ...
 
 
+_BLOCKS_DOMAINS = ("blocksworld-new", "blocksworld")
+_KINEMATIC_DOMAINS = ("gripper-new", "gripper", "barman-new", "barman")
+
+
+def _no_scene(task: Task) -> ConfigError:
+    return ConfigError(
+        f"no simulated scene for domain {task.domain_name!r}: the simulator has Blocksworld(-new), "
+        "Gripper(-new) and Barman(-new)"
+    )
+
+
 def _make_scene(
     world: World, task: Task, arms: int, positions: Mapping[str, tuple[float, float]] | None
 ) -> Scene:
     domain = recognise_domain(task)
-    if domain in ("blocksworld-new", "blocksworld"):
+    if domain in _BLOCKS_DOMAINS:
         from nsplan.sim.blocks import BlocksScene
 
         return BlocksScene(world, task, arms=arms, positions=positions)
-    if domain in ("gripper-new", "gripper", "barman-new", "barman"):
+    if domain in _KINEMATIC_DOMAINS:
         from nsplan.sim.kinematic import make_kinematic_scene
 
         return make_kinematic_scene(world, task, domain)
-    raise ConfigError(
-        f"no simulated scene for domain {task.domain_name!r}: the simulator has Blocksworld(-new), "
-        "Gripper(-new) and Barman(-new)"
-    )
+    raise _no_scene(task)
 
 
 def simulate(
@@ -113,21 +126,59 @@ def simulate(
     """
     if arms not in (1, 2):
         raise ConfigError(f"arms must be 1 or 2, not {arms}")
-    if step_time_limit_s <= 0:
+    if not (math.isfinite(step_time_limit_s) and step_time_limit_s > 0):
         raise ConfigError(f"the step time limit must be positive, not {step_time_limit_s}")
+    if not (math.isfinite(fps) and FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
+        low, high = FPS_RANGE
+        raise ConfigError(f"fps must lie in {low:g}..{high:g} frames per second, not {fps}")
     report = validate(task, plan)
     if not report.valid:
         raise InvalidPlanError(f"refusing to simulate: {report.describe()}")
     program = translate(task, plan)
+    if recognise_domain(task) not in _BLOCKS_DOMAINS + _KINEMATIC_DOMAINS:
+        raise _no_scene(task)
+    before = _existing(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    started = time.monotonic()
-    world = World(RenderSettings(video=video, fps=fps, size=size))
     try:
-        return _run(
-            task, program.calls, out_dir, world, arms, step_time_limit_s, seed, started, positions
-        )
-    finally:
-        world.close()
+        started = time.monotonic()
+        world = World(RenderSettings(video=video, fps=fps, size=size))
+        try:
+            return _run(
+                task,
+                program.calls,
+                out_dir,
+                world,
+                arms,
+                step_time_limit_s,
+                seed,
+                started,
+                positions,
+            )
+        finally:
+            world.close()
+    except BaseException:
+        _remove_new(out_dir, before)  # an error or a signal leaves no half-written run
+        raise
+
+
+def _existing(out_dir: Path) -> frozenset[str] | None:
+    """Return the names already in ``out_dir``, or None when it does not exist yet."""
+    if not out_dir.is_dir():
+        return None
+    return frozenset(p.name for p in out_dir.iterdir())
+
+
+def _remove_new(out_dir: Path, before: frozenset[str] | None) -> None:
+    """Remove what a failed run wrote: the whole folder if it made it, else its new files."""
+    if before is None:
+        shutil.rmtree(out_dir, ignore_errors=True)
+        return
+    for path in out_dir.iterdir():
+        if path.name not in before:
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
 
 
 def _run(
