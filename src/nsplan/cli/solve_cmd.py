@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
-from pathlib import Path
 from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
-from nsplan.cli.output import print_warnings
+from nsplan.cli.output import check_output_file, print_warnings
 from nsplan.cli.signals import Interrupted, interruptible
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
@@ -87,7 +84,7 @@ def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     options = _planner_options(args)
     budget = Budget(time_s=args.time_limit, memory_mb=args.memory_limit)
     if args.output:
-        check_output_path(args.output)  # before planning: never lose a plan to a bad path
+        check_output_file(args.output, "-o")  # before planning: never lose a plan to a bad path
     task = load_task(args.domain, args.problem)
     print_warnings(task, err)
     planner = make_planner(args.planner, **options)
@@ -126,30 +123,6 @@ def _exit_code(result: PlanResult, err: TextIO) -> int:
             print(f"--- planner stderr (tail) ---\n{result.stderr_tail}", file=err)
         return ExitCode.BAD_INPUT if result.status is Status.UNSUPPORTED else ExitCode.FAILURE
     return ExitCode.OK if result.solved else ExitCode.NEGATIVE
-
-
-def check_output_path(path: str) -> None:
-    """Raise ``ConfigError`` unless a plan file can be created at ``path``.
-
-    The folder must exist and accept a new file; ``path`` must not be a folder. Writability
-    is probed by creating (and removing) a hidden file there, since permission bits do not
-    tell the whole story (root ignores them, a read-only mount does not show in them).
-    """
-    target = Path(path)
-    if target.is_dir():
-        raise ConfigError(f"-o {path}: is a folder; give a file name for the plan")
-    folder = target.parent
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "does not exist"
-        raise ConfigError(f"-o {path}: the folder {folder} {what}")
-    try:
-        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
-    except OSError as exc:
-        raise ConfigError(
-            f"-o {path}: cannot create a file in {folder} ({exc.strerror or exc})"
-        ) from None
-    os.close(fd)
-    os.unlink(probe)
 
 
 def _planner_options(args: argparse.Namespace) -> dict[str, Any]:
