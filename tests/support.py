@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import random
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
+from nsplan.errors import ValidatorError
+from nsplan.external.val import find_val
 from nsplan.model import Literal, Plan, PlanStep, Task
 from nsplan.pddl import load_task
 
@@ -69,6 +71,14 @@ def plan_variants(task: Task, rng: random.Random) -> Iterator[tuple[Plan, list[L
     def some_goal() -> list[Literal]:
         return rng.sample(goal, min(3, len(goal)))
 
+    yield from walk_variants(steps, some_goal, rng)
+
+
+def walk_variants(
+    steps: list[PlanStep], some_goal: Callable[[], list[Literal]], rng: random.Random
+) -> Iterator[tuple[Plan, list[Literal] | None]]:
+    """Yield a walk against the task's goal and against ``some_goal()``, then (from two
+    steps on) the walk with one step deleted and with two adjacent steps swapped."""
     yield Plan(tuple(steps)), None
     yield Plan(tuple(steps)), some_goal()
     if len(steps) >= 2:
@@ -77,3 +87,11 @@ def plan_variants(task: Task, rng: random.Random) -> Iterator[tuple[Plan, list[L
         i = rng.randrange(len(steps) - 1)
         swapped = steps[:i] + [steps[i + 1], steps[i]] + steps[i + 2 :]
         yield Plan(tuple(swapped)), some_goal()
+
+
+def real_val() -> str | None:
+    """Return the installed VAL's path, or None (the tests that need it are skipped)."""
+    try:
+        return find_val()
+    except ValidatorError:
+        return None

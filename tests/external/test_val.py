@@ -23,7 +23,7 @@ from nsplan.errors import ValidatorError
 from nsplan.external.val import find_val, run_val
 from nsplan.model import format_plan, validate
 from nsplan.pddl import load_task
-from support import FIXTURES, IPC_CASES, case_paths, fixture_paths, plan_variants
+from support import FIXTURES, IPC_CASES, case_paths, fixture_paths, plan_variants, real_val
 
 
 def _script(tmp_path: Path, body: str) -> str:
@@ -114,14 +114,7 @@ def test_find_val_order(tmp_path: Path) -> None:
         find_val(None, environ={"VAL": str(tmp_path / "nope"), "PATH": ""})
 
 
-def _real_val() -> str | None:
-    try:
-        return find_val()
-    except ValidatorError:
-        return None
-
-
-REAL_VAL = _real_val()
+REAL_VAL = real_val()
 needs_val = pytest.mark.skipif(REAL_VAL is None, reason="VAL (Validate) is not installed")
 
 #: Fixtures and real IPC instances on which the two validators are compared.

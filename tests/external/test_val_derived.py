@@ -16,25 +16,17 @@ from pathlib import Path
 
 import pytest
 
-from nsplan.errors import ValidatorError
-from nsplan.external.val import find_val, run_val
+from nsplan.external.val import run_val
 from nsplan.model import Literal, Plan, PlanStep, Task, format_plan, validate
 from nsplan.model.plan import read_plan
 from nsplan.pddl import load_task
-from support import DATA
+from support import DATA, real_val, walk_variants
 
 DERIVED = DATA / "derived"
 CASES = ["blocksworld", "rooms"]
 
 
-def _real_val() -> str | None:
-    try:
-        return find_val()
-    except ValidatorError:
-        return None
-
-
-REAL_VAL = _real_val()
+REAL_VAL = real_val()
 pytestmark = pytest.mark.skipif(REAL_VAL is None, reason="VAL (Validate) is not installed")
 
 
@@ -62,14 +54,7 @@ def _walks(task: Task, rng: random.Random) -> Iterator[tuple[Plan, list[Literal]
             goal.append(Literal(rng.choice(negated), False))
         return goal
 
-    yield Plan(tuple(steps)), None
-    yield Plan(tuple(steps)), some_goal()
-    if len(steps) >= 2:
-        k = rng.randrange(len(steps))
-        yield Plan(tuple(steps[:k] + steps[k + 1 :])), some_goal()
-        i = rng.randrange(len(steps) - 1)
-        swapped = steps[:i] + [steps[i + 1], steps[i]] + steps[i + 2 :]
-        yield Plan(tuple(swapped)), some_goal()
+    yield from walk_variants(steps, some_goal, rng)
 
 
 def _val_cost(output: str) -> int:

@@ -9,7 +9,14 @@ import pytest
 from nsplan.model import Task, validate
 from nsplan.pddl import load_task, parse_task
 from nsplan.pipeline.search import WeightedAStar
-from nsplan.planners import BreadthFirstSearch, Budget, FastDownward, GreedyBestFirstSearch, Status
+from nsplan.planners import (
+    BreadthFirstSearch,
+    Budget,
+    FastDownward,
+    GreedyBestFirstSearch,
+    Planner,
+    Status,
+)
 from support import DATA
 
 DERIVED = DATA / "derived"
@@ -24,25 +31,27 @@ def _task(folder: str) -> Task:
 
 
 @pytest.mark.parametrize("folder", CASES)
-def test_breadth_first_finds_a_shortest_valid_plan(folder: str) -> None:
-    """BFS judges applicability and goals on derived states: shortest, valid plans."""
+@pytest.mark.parametrize(
+    ("planner", "status"),
+    [
+        (BreadthFirstSearch, Status.SOLVED_OPTIMAL),
+        (GreedyBestFirstSearch, Status.SOLVED_SATISFICING),
+    ],
+    ids=["bfs", "gbfs"],
+)
+def test_search_finds_a_valid_plan(
+    planner: Callable[[], Planner], status: Status, folder: str
+) -> None:
+    """BFS and GBFS judge applicability and goals on derived states: valid plans, BFS's
+    shortest (GBFS's h_FF relaxes derived atoms approximately, and still finds one)."""
     task = _task(folder)
-    result = BreadthFirstSearch().solve(task, Budget(60.0))
-    assert result.status is Status.SOLVED_OPTIMAL, result.message
+    result = planner().solve(task, Budget(60.0))
+    assert result.status is status, result.message
     assert result.plan is not None
     report = validate(task, result.plan)
     assert report.valid, report.describe()
-    assert len(result.plan) == SHORTEST[folder]
-
-
-@pytest.mark.parametrize("folder", CASES)
-def test_greedy_search_finds_a_valid_plan(folder: str) -> None:
-    """GBFS with h_FF (derived atoms relaxed approximately) still returns valid plans."""
-    task = _task(folder)
-    result = GreedyBestFirstSearch().solve(task, Budget(60.0))
-    assert result.status is Status.SOLVED_SATISFICING, result.message
-    assert result.plan is not None
-    assert validate(task, result.plan).valid
+    if status is Status.SOLVED_OPTIMAL:
+        assert len(result.plan) == SHORTEST[folder]
 
 
 def test_breadth_first_proves_a_derived_goal_unreachable() -> None:

@@ -39,6 +39,7 @@ from nsplan.model.formula import (
     negate,
     quantified_bindings,
 )
+from nsplan.model.graph import strongly_connected_components
 
 __all__ = ["AxiomEvaluator", "DerivedRule", "derived_dependencies", "stratify"]
 
@@ -90,39 +91,12 @@ def stratify(rules: Sequence[DerivedRule]) -> tuple[tuple[str, ...], ...] | str:
     the hash seed.
     """
     deps = derived_dependencies(rules)
-    names = sorted(deps)
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    on_stack: set[str] = set()
-    stack: list[str] = []
-    components: list[tuple[str, ...]] = []
-    counter = 0
-
-    def visit(v: str) -> None:  # Tarjan; components are emitted dependencies first
-        nonlocal counter
-        index[v] = low[v] = counter
-        counter += 1
-        stack.append(v)
-        on_stack.add(v)
-        for w, _ in sorted(deps[v]):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp: list[str] = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            components.append(tuple(sorted(comp)))
-
-    for name in names:
-        if name not in index:
-            visit(name)
+    components = [
+        tuple(sorted(comp))
+        for comp in strongly_connected_components(
+            sorted(deps), lambda v: sorted({w for w, _ in deps[v]})
+        )
+    ]
     for comp in components:
         members = set(comp)
         for p in comp:

@@ -94,9 +94,10 @@ def validate(task: Task, plan: Plan, state: State | None = None) -> ValidationRe
     closed under the axioms (``Task.derive``), and a false derived precondition is reported
     like any other; states carry basic atoms only.
     """
+    axioms = task.axioms  # None without derived predicates: each derivation is skipped
     current = task.init if state is None else state
-    if task.domain.axioms:
-        return _validate_derived(task, plan, task.basic(current))
+    if axioms is not None:
+        current = axioms.basic(current)
     cost = 0
     for index, step in enumerate(plan.steps):
         try:
@@ -104,38 +105,7 @@ def validate(task: Task, plan: Plan, state: State | None = None) -> ValidationRe
         except GroundingError as exc:
             failure = _bad_step(task, index, step, exc)
             return ValidationReport(False, index, cost, failure, (), current)
-        if not action.applicable(current):
-            missing = action.false_preconditions(current)
-            failure = StepFailure(
-                index,
-                step,
-                FailureKind.PRECONDITION,
-                "false preconditions " + " ".join(missing),
-                missing,
-            )
-            return ValidationReport(False, index, cost, failure, (), current)
-        current = action.apply_unchecked(current)
-        cost += action.cost
-    unmet = task.unmet_goals(current)
-    cond_false = task.goal_condition is not None and not task.goal_condition.holds(current)
-    return ValidationReport(
-        not unmet and not cond_false, len(plan.steps), cost, None, unmet, current, cond_false
-    )
-
-
-def _validate_derived(task: Task, plan: Plan, current: State) -> ValidationReport:
-    """Validate like ``validate``, deriving each state's derived atoms before judging it.
-
-    Kept apart so that the loop for domains without axioms stays as fast as it was.
-    """
-    cost = 0
-    for index, step in enumerate(plan.steps):
-        try:
-            action = task.ground(step.name, step.args)
-        except GroundingError as exc:
-            failure = _bad_step(task, index, step, exc)
-            return ValidationReport(False, index, cost, failure, (), current)
-        full = task.derive(current)
+        full = current if axioms is None else axioms.derive(current)
         if not action.applicable(full):
             missing = action.false_preconditions(full)
             failure = StepFailure(
@@ -146,10 +116,12 @@ def _validate_derived(task: Task, plan: Plan, current: State) -> ValidationRepor
                 missing,
             )
             return ValidationReport(False, index, cost, failure, (), current)
-        # Actions never change derived atoms: drop the ones carried over from ``full``.
-        current = task.basic(action.apply_unchecked(full))
+        current = action.apply_unchecked(full)
+        if axioms is not None:
+            # Actions never change derived atoms: drop the ones carried over from ``full``.
+            current = axioms.basic(current)
         cost += action.cost
-    full = task.derive(current)
+    full = current if axioms is None else axioms.derive(current)
     unmet = tuple(lit for lit in task.goal if (lit.atom in full) is not lit.positive)
     cond_false = task.goal_condition is not None and not task.goal_condition.holds(full)
     return ValidationReport(

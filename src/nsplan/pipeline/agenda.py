@@ -25,6 +25,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from nsplan.errors import ConfigError
+from nsplan.model.graph import strongly_connected_components
 from nsplan.pipeline.decomposition import Decomposition, cumulative, finish_subgoals
 from nsplan.pipeline.search import BitsetTask, WeightedAStar
 from nsplan.planners.base import Budget
@@ -207,7 +208,10 @@ def _agenda(n: int, before: dict[int, set[int]], destroyed: list[int]) -> list[l
     Among components ready at the same time, the one whose goals other probes destroy least
     comes first, then the one holding the earliest goal; all deterministic.
     """
-    comps = _sccs(n, before)
+    comps = [
+        sorted(comp)
+        for comp in strongly_connected_components(range(n), lambda v: sorted(before.get(v, ())))
+    ]
     comp_of = {v: c for c, comp in enumerate(comps) for v in comp}
     preds: dict[int, set[int]] = {c: set() for c in range(len(comps))}
     for a, bs in before.items():
@@ -222,39 +226,3 @@ def _agenda(n: int, before: dict[int, set[int]], destroyed: list[int]) -> list[l
         done.add(best)
         order.append(sorted(comps[best]))
     return order
-
-
-def _sccs(n: int, before: dict[int, set[int]]) -> list[list[int]]:
-    """Return the strongly connected components of the graph ``a -> b`` for ``b in before[a]``."""
-    index: dict[int, int] = {}
-    low: dict[int, int] = {}
-    stack: list[int] = []
-    on_stack: set[int] = set()
-    comps: list[list[int]] = []
-    counter = [0]
-
-    def visit(v: int) -> None:
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(before.get(v, ())):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            comps.append(sorted(comp))
-
-    for v in range(n):
-        if v not in index:
-            visit(v)
-    return comps
