@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -117,6 +118,33 @@ def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
     return out
 
 
+def _check_before_work(
+    args: argparse.Namespace, params: Mapping[str, Any], limit: float | None
+) -> None:
+    """Refuse, before any model or planner runs, what would only fail after planning: the
+    output paths, a negative seed, a missing VAL, a Fast Downward portfolio given less time
+    than its time slices need (``nsplan solve`` refuses the same)."""
+    from nsplan.cli.output import check_output_dir, check_output_file
+    from nsplan.planners import FD_CONFIGS
+
+    for value, option in ((args.output, "-o"), (args.trace, "--trace"), (args.code, "--code")):
+        if value:
+            check_output_file(value, option)
+    if args.simulate:
+        check_output_dir(args.simulate, "--simulate")
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    val = params.get("val")
+    if val and not Path(val).is_file():
+        raise ConfigError(f"--val {val}: no such VAL binary")
+    cfg = FD_CONFIGS.get(str(params.get("alias"))) if args.method.startswith("fd") else None
+    if cfg is not None and cfg.portfolio and (limit is None or limit < (cfg.min_time_s or 0)):
+        raise ConfigError(
+            f"the portfolio {cfg.name} needs a time limit of at least {cfg.min_time_s:g} s "
+            f"(its time slices), got {limit}"
+        )
+
+
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Formulate if asked, plan, validate, print a summary; return the exit code.
 
@@ -138,6 +166,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise ConfigError("give either PROBLEM or --scene/--goal/--from-json, not both")
     if not formulating and args.problem is None:
         raise ConfigError("give a PROBLEM file, or --scene and --goal, or --from-json")
+    _check_before_work(args, method.params, limit)
     progress = ModelProgress(err) if is_terminal(err) else None
     model = None
     if method.uses_model or formulating:

@@ -1,0 +1,50 @@
+"""``nsplan plan`` refuses, before any work, what used to fail only after planning.
+
+Each case used to plan first: "valid plan" then exit 3 with an internal ``.tmp`` name for an
+unwritable output, "no valid plan" (exit 1) for a missing VAL or a portfolio given less time
+than its slices need, and a negative seed was taken. Now: exit 2, one line, nothing written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from nsplan.cli import main
+
+DOMAIN = "tests/data/blocksworld/domain.pddl"
+PROBLEM = "tests/data/blocksworld/p01.pddl"
+AGENDA = ["--method", "symbolic", "--decomposer", "agenda"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--method", "fd", "--time-limit", "8"], "needs a time limit of at least 12 s"),
+        ([*AGENDA, "-o", "{tmp}/missing/p.plan"], "-o {tmp}/missing/p.plan: the folder"),
+        ([*AGENDA, "-o", "{tmp}"], "is a folder"),
+        ([*AGENDA, "--trace", "{tmp}/missing/t.json"], "--trace"),
+        ([*AGENDA, "--code", "{tmp}/missing/c.py"], "--code"),
+        ([*AGENDA, "--simulate", "{tmp}/a-file"], "is a file, not a folder"),
+        ([*AGENDA, "--val", "{tmp}/missing/Validate"], "no such VAL binary"),
+        ([*AGENDA, "--seed", "-1"], "--seed must be >= 0"),
+        ([*AGENDA, "--max-depth", "-1"], "max-depth=-1 is out of range"),
+        (["--method", "mcts", "--ns", "0"], "ns=0 is out of range"),
+        (["--method", "mcts", "--temperature", "nan"], "temperature=nan is out of range"),
+    ],
+)
+def test_plan_refuses_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], needle: str
+) -> None:
+    """Exit 2, one line naming the problem, no plan printed, nothing new on disk."""
+    (tmp_path / "a-file").write_text("x", encoding="utf-8")
+    before = sorted(tmp_path.rglob("*"))
+    argv = ["plan", DOMAIN, PROBLEM, *(a.replace("{tmp}", str(tmp_path)) for a in extra)]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    lines = [line for line in captured.err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("nsplan"), captured.err
+    assert needle.replace("{tmp}", str(tmp_path)) in lines[0]
+    assert "Traceback" not in captured.err and "valid plan" not in captured.out
+    assert sorted(tmp_path.rglob("*")) == before
