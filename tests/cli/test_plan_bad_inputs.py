@@ -48,3 +48,32 @@ def test_plan_refuses_before_any_work(
     assert needle.replace("{tmp}", str(tmp_path)) in lines[0]
     assert "Traceback" not in captured.err and "valid plan" not in captured.out
     assert sorted(tmp_path.rglob("*")) == before
+
+
+@pytest.mark.parametrize(
+    ("kind", "needle"),
+    [
+        ("binary-scene", "not UTF-8 text"),  # was a UnicodeDecodeError traceback
+        ("empty-goal", "the goal text is empty"),  # was sent to the model
+        ("other-domain", "the record is for domain 'gripper-new'"),  # was sent to the model
+    ],
+)
+def test_formulation_inputs_are_checked_before_the_model(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str, needle: str
+) -> None:
+    """A scene that is not text, an empty goal, a record of another domain: exit 2 before
+    any model call (the spec names a server nobody listens on, so a call would fail)."""
+    bw = "src/nsplan/domains/blocksworld_new.pddl"
+    scene = tmp_path / "scene.txt"
+    scene.write_bytes(b"\xbb\xff\x00garbage" if kind == "binary-scene" else b"A table.")
+    if kind == "other-domain":
+        assert main(["generate", "gripper-new", "--n", "2", "--out", str(tmp_path)]) == 0
+        source = ["--from-json", str(tmp_path / "gripper-new-n02-s0-i000.json")]
+    else:
+        source = ["--scene", str(scene), "--goal", "  " if kind == "empty-goal" else "stack"]
+    capsys.readouterr()
+    llm = "openai:nobody?base_url=http://127.0.0.1:9/v1&retries=0"
+    assert main(["plan", bw, *source, "--llm", llm, "--time-limit", "30"]) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and needle in lines[0], err

@@ -118,6 +118,16 @@ def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
     return out
 
 
+def _check_record_domain(path: str, data: dict[str, Any], domain_text: str) -> None:
+    """Refuse a problem record of another domain than DOMAIN (it would go to the model)."""
+    from nsplan.pddl import parse_domain
+
+    wanted = data.get("domain")
+    name = parse_domain(domain_text).name
+    if isinstance(wanted, str) and wanted.lower() != name.lower():
+        raise ConfigError(f"{path}: the record is for domain {wanted!r}, but DOMAIN is {name!r}")
+
+
 def _check_before_work(
     args: argparse.Namespace, params: Mapping[str, Any], limit: float | None
 ) -> None:
@@ -275,6 +285,7 @@ def _formulate(
             raise ConfigError(
                 f"{args.from_json}: not a problem record with scene and goal: {exc}"
             ) from None
+        _check_record_domain(args.from_json, data, domain_text)
     else:
         if args.scene is None or args.goal is None:
             raise ConfigError("formulation needs both --scene and --goal")
@@ -282,7 +293,11 @@ def _formulate(
             scene = Path(args.scene).read_text(encoding="utf-8")
         except OSError as exc:
             raise ConfigError(f"cannot read scene {args.scene}: {exc}") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"--scene {args.scene}: not UTF-8 text") from None
         goal = args.goal
+    if not goal.strip():
+        raise ConfigError("formulation needs a goal: the goal text is empty")
     try:
         formulation_mod = importlib.import_module("nsplan.pipeline.formulation")
     except ImportError as exc:
