@@ -264,3 +264,23 @@ def test_the_paper_preset_gives_the_decomposition_the_whole_budget() -> None:
         PAPER_SYMBOLIC + ",decomposer=agenda": None,
         "symbolic:decomposer=agenda": 0.25,
     }
+
+
+@pytest.mark.slow
+def test_cot_summary_names_its_failed_stage(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A CoT plan that does not validate is a failure at planning (it said "None")."""
+    assert main(["generate", "gripper-new", "--n", "2", "--out", str(tmp_path)]) == 0
+    monkeypatch.setenv("OPENAI_API_KEY", "test-key")
+    with StubServer(Behaviour(reply=GARBAGE)) as server:
+        spec = f"openai:stub-model?base_url={server.url}&retries=0"
+        argv = [
+            "plan",
+            str(tmp_path / "domain.pddl"),
+            str(tmp_path / "gripper-new-n02-s0-i000.pddl"),
+        ]
+        capsys.readouterr()
+        assert main([*argv, "--method", "cot", "--llm", spec]) == 1
+    out = capsys.readouterr().out
+    assert "failed stage: planning: plan invalid: step 1 (fly-to-the-moon now)" in out, out

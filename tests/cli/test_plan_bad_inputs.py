@@ -77,3 +77,38 @@ def test_formulation_inputs_are_checked_before_the_model(
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and needle in lines[0], err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["plan", "bench"])
+def test_sigterm_stops_plan_and_bench_with_one_line(tmp_path: Path, command: str) -> None:
+    """SIGTERM during a long Fast Downward search ends ``plan`` and ``bench`` as Ctrl-C does:
+    one "interrupted by SIGTERM" line and exit 143 (they used to die silently)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    assert main(["generate", "barman-new", "--n", "6", "--out", str(tmp_path)]) == 0
+    if command == "plan":
+        argv = [
+            "plan",
+            str(tmp_path / "domain.pddl"),
+            str(tmp_path / "barman-new-n06-s0-i000.pddl"),
+        ]
+        argv += ["--method", "fd", "--time-limit", "120"]
+    else:
+        argv = ["bench", "--domains", "barman-new", "--n", "6", "--problems", "1"]
+        argv += ["--methods", "fd", "--time-limit", "120", "--out", str(tmp_path / "run")]
+        argv += ["--no-progress"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nsplan", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6)  # well into the optimal search, which takes minutes here
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "interrupted by SIGTERM" in err and "Traceback" not in err

@@ -156,6 +156,19 @@ def _check_before_work(
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """Run ``nsplan plan``; SIGTERM and SIGHUP stop it as Ctrl-C does, said in one line, with
+    exit code 128 + the signal (the planner's process group is killed on the way out)."""
+    from nsplan.cli.signals import Interrupted, interruptible
+
+    try:
+        with interruptible():
+            return _run(args, out, err)
+    except Interrupted as exc:
+        print(f"nsplan: {exc}", file=err)
+        return exc.exit_code
+
+
+def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Formulate if asked, plan, validate, print a summary; return the exit code.
 
     ``--time-limit`` is one deadline for the whole run: formulation (model loading included)
@@ -387,7 +400,8 @@ def _summary(
         print(f"  fallback: {d['fallback']}", file=out)
     if result.plan is None:
         reason = d.get("failure_reason") or result.message
-        print(f"  failed stage: {d.get('failure_stage')}: {reason}", file=out)
+        # A planner without stages (CoT) failed at planning: its plan did not validate.
+        print(f"  failed stage: {d.get('failure_stage') or 'planning'}: {reason}", file=out)
 
 
 def _model_errors(
