@@ -75,14 +75,10 @@ def register_report(subparsers: argparse._SubParsersAction) -> None:  # type: ig
 def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run ``nsplan bench``; SIGTERM and SIGHUP stop it as Ctrl-C does (workers killed, every
     finished record kept), said in one line, with exit code 128 + the signal."""
-    from nsplan.cli.signals import Interrupted, interruptible
+    from nsplan.cli.signals import until_signal
 
-    try:
-        with interruptible():
-            return _run_bench(args, out, err)
-    except Interrupted as exc:
-        print(f"nsplan: {exc}; the records made so far are kept (rerun to resume)", file=err)
-        return exc.exit_code
+    kept = "; the records made so far are kept (rerun to resume)"
+    return until_signal(lambda: _run_bench(args, out, err), err, kept)
 
 
 def _run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:

@@ -158,14 +158,9 @@ def _check_before_work(
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run ``nsplan plan``; SIGTERM and SIGHUP stop it as Ctrl-C does, said in one line, with
     exit code 128 + the signal (the planner's process group is killed on the way out)."""
-    from nsplan.cli.signals import Interrupted, interruptible
+    from nsplan.cli.signals import until_signal
 
-    try:
-        with interruptible():
-            return _run(args, out, err)
-    except Interrupted as exc:
-        print(f"nsplan: {exc}", file=err)
-        return exc.exit_code
+    return until_signal(lambda: _run(args, out, err), err)
 
 
 def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:

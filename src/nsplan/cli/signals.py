@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import TextIO
 
-__all__ = ["Interrupted", "interruptible"]
+__all__ = ["Interrupted", "interruptible", "until_signal"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -63,3 +64,14 @@ def interruptible() -> Iterator[None]:
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)
+
+
+def until_signal(run: Callable[[], int], err: TextIO, note: str = "") -> int:
+    """Return ``run()``, or, when a signal stops it, say so in one line on ``err`` (with
+    ``note`` after it) and return ``128 + signal``: the one way a command ends on a signal."""
+    try:
+        with interruptible():
+            return run()
+    except Interrupted as exc:
+        print(f"nsplan: {exc}{note}", file=err)
+        return exc.exit_code

@@ -8,7 +8,7 @@ from typing import Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
 from nsplan.cli.output import check_output_file, print_warnings
-from nsplan.cli.signals import Interrupted, interruptible
+from nsplan.cli.signals import until_signal
 from nsplan.errors import ConfigError
 from nsplan.model import Task, format_plan, write_plan
 from nsplan.pddl import load_task
@@ -72,12 +72,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     SIGTERM and SIGHUP stop the command as Ctrl-C does (the planner's process group is
     killed and its temporary folder removed); the exit code is then 128 + the signal.
     """
-    try:
-        with interruptible():
-            return _solve(args, out, err)
-    except Interrupted as exc:
-        print(f"nsplan: {exc}", file=err)
-        return exc.exit_code
+    return until_signal(lambda: _solve(args, out, err), err)
 
 
 def _solve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
