@@ -155,8 +155,9 @@ def failure_record(
         "plans_with_model": resolved.plans_with_model if resolved is not None else None,
         "problem_hash": _problem_hash(item),
         "success": False,
-        "pure_success": False,
-        "assisted_success": False,
+        # Neither for a method that does not plan with the model (as in run_item's records).
+        "pure_success": False if resolved is None or resolved.plans_with_model else None,
+        "assisted_success": False if resolved is None or resolved.plans_with_model else None,
         "status": status,
         "failure_stage": stage,
         "failure_reason": reason,
@@ -243,7 +244,7 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         record["traceback"] = tail
         record.update(_usage_delta(usage_before, dict(ctx.ledger.stages())))
         record["llm_identity"] = identity
-        record["problem_hash"] = digest
+        record["problem_hash"] = digest or record["problem_hash"]
         return record
     v_start = ctx.clock()
     report = validate(task, result.plan) if result.plan is not None else None
