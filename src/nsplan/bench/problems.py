@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from nsplan.bench.config import BenchConfig
+    from nsplan.model import Domain
 
-__all__ = ["DistinctCount", "distinct_problems"]
+__all__ = ["DistinctCount", "distinct_problems", "generated_problem_hash"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,19 +39,31 @@ class DistinctCount:
         )
 
 
-def distinct_problems(config: BenchConfig) -> tuple[DistinctCount, ...]:
-    """Generate every problem of the sweep once and count the distinct ones per size."""
+def generated_problem_hash(
+    name: str, n: int, seed: int, index: int, parsed: Domain | None = None
+) -> str:
+    """Generate problem ``index`` of ``(name, n, seed)`` and hash its content; ``parsed`` is
+    the domain already parsed (else it is parsed here, about a millisecond)."""
     from nsplan.domains import get_domain
     from nsplan.model import problem_hash
     from nsplan.pddl import parse_domain, parse_problem
 
+    domain = get_domain(name)
+    parsed = parsed if parsed is not None else parse_domain(domain.domain_pddl)
+    return problem_hash(parse_problem(parsed, domain.generate(n, seed, index).problem_pddl))
+
+
+def distinct_problems(config: BenchConfig) -> tuple[DistinctCount, ...]:
+    """Generate every problem of the sweep once and count the distinct ones per size."""
+    from nsplan.domains import get_domain
+    from nsplan.pddl import parse_domain
+
     counts: list[DistinctCount] = []
     for name in config.domains:
-        domain = get_domain(name)
-        parsed = parse_domain(domain.domain_pddl)
+        parsed = parse_domain(get_domain(name).domain_pddl)
         for n in config.sizes(name):
             hashes = {
-                problem_hash(parse_problem(parsed, domain.generate(n, config.seed, i).problem_pddl))
+                generated_problem_hash(name, n, config.seed, i, parsed)
                 for i in range(config.problems)
             }
             counts.append(DistinctCount(name, n, config.problems, len(hashes)))

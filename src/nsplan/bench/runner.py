@@ -60,36 +60,35 @@ class SweepSummary:
         }
 
 
-def pending_items(config: BenchConfig, store: RecordStore) -> list[WorkItem]:
-    """Return the items of ``config`` that ``store`` does not hold yet, in sweep order.
+def pending_items(items: Sequence[WorkItem], store: RecordStore) -> list[WorkItem]:
+    """Return the ``items`` that ``store`` does not hold yet, in sweep order.
 
     A recorded item counts as done only if it ran with the parameters its label means now:
     a label names what differs from the registry's defaults, so records made under other
     defaults (an older nsplan) would be mixed with new ones under one label. They are
-    refused with the way out, never silently kept.
+    refused with the way out, never silently kept (one record per label is compared).
     """
     from nsplan.bench.methods import resolve
 
     by_key = {str(r["key"]): r for r in store}
-    checked: dict[str, dict[str, Any]] = {}
-    for item in config.items():
+    checked: set[str] = set()
+    for item in items:
         record = by_key.get(item.key)
-        if record is None:
+        if record is None or item.method.label in checked:
             continue
-        label = item.method.label
-        if label not in checked:
-            resolved = resolve(item.method)
-            checked[label] = dict(resolved.params)
-            recorded = record.get("method_params")
-            old_default = recorded is None and resolved.plans_with_model
-            if old_default or (recorded is not None and recorded != checked[label]):
-                raise ConfigError(
-                    f"{store.path}: the records of method {label!r} were made with other "
-                    "parameters than the label means now (the defaults changed: the model "
-                    "methods now default to the paper's configuration): use another --out "
-                    "directory"
-                )
-    return [item for item in config.items() if item.key not in store.done]
+        checked.add(item.method.label)
+        resolved = resolve(item.method)
+        recorded = record.get("method_params")
+        if (recorded is None and resolved.plans_with_model) or (
+            recorded is not None and recorded != dict(resolved.params)
+        ):
+            raise ConfigError(
+                f"{store.path}: the records of method {item.method.label!r} were made with "
+                "other parameters than the label means now (the defaults changed: the model "
+                "methods now default to the paper's configuration): use another --out "
+                "directory"
+            )
+    return [item for item in items if item.key not in store.done]
 
 
 def run_sweep(
@@ -107,8 +106,9 @@ def run_sweep(
     counts = tuple(distinct) if distinct is not None else distinct_problems(config)
     run_config = config.to_record() | {"distinct_problems": [d.to_record() for d in counts]}
     store = RecordStore(run_dir, run_config)
-    total = len(config.items())
-    todo = pending_items(config, store)
+    items = config.items()  # once: it hashes the adapter file and resolves every method
+    total = len(items)
+    todo = pending_items(items, store)
     skipped = total - len(todo)
     wanted = {item.key for item in todo}
     succeeded = sum(1 for r in store if r.get("success"))

@@ -129,14 +129,10 @@ def _base(item: WorkItem) -> dict[str, Any]:
 
 def _problem_hash(item: WorkItem) -> str | None:
     """Hash the item's problem (a few ms), so that a lost run still names what it planned."""
-    from nsplan.domains import get_domain
-    from nsplan.model import problem_hash
-    from nsplan.pddl import parse_task
+    from nsplan.bench.problems import generated_problem_hash
 
     try:
-        domain = get_domain(item.domain)
-        problem = domain.generate(item.n, item.seed, item.index)
-        return problem_hash(parse_task(domain.domain_pddl, problem.problem_pddl))
+        return generated_problem_hash(item.domain, item.n, item.seed, item.index)
     except Exception:  # the record says the run was lost; a missing hash is no second error
         return None
 
