@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -21,6 +20,7 @@ from nsplan.planners import Budget, PlanResult
 
 if TYPE_CHECKING:
     from nsplan.llm import Deadline
+    from nsplan.pipeline.methods import ResolvedMethod
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -129,7 +129,7 @@ def _check_record_domain(path: str, data: dict[str, Any], domain_text: str) -> N
 
 
 def _check_before_work(
-    args: argparse.Namespace, params: Mapping[str, Any], limit: float | None
+    args: argparse.Namespace, method: ResolvedMethod, limit: float | None
 ) -> None:
     """Refuse, before any model or planner runs, what would only fail after planning: the
     output paths, a negative seed, a missing VAL, a Fast Downward portfolio given less time
@@ -144,10 +144,11 @@ def _check_before_work(
         check_output_dir(args.simulate, "--simulate")
     if args.seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {args.seed}")
-    val = params.get("val")
+    val = method.params.get("val")
     if val and not Path(val).is_file():
         raise ConfigError(f"--val {val}: no such VAL binary")
-    cfg = FD_CONFIGS.get(str(params.get("alias"))) if args.method.startswith("fd") else None
+    # Fast Downward alone on the whole task gets the whole limit (subgoals get less).
+    cfg = FD_CONFIGS.get(str(method.params["alias"])) if method.name == "fd" else None
     if cfg is not None and cfg.portfolio and (limit is None or limit < (cfg.min_time_s or 0)):
         raise ConfigError(
             f"the portfolio {cfg.name} needs a time limit of at least {cfg.min_time_s:g} s "
@@ -184,7 +185,7 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise ConfigError("give either PROBLEM or --scene/--goal/--from-json, not both")
     if not formulating and args.problem is None:
         raise ConfigError("give a PROBLEM file, or --scene and --goal, or --from-json")
-    _check_before_work(args, method.params, limit)
+    _check_before_work(args, method, limit)
     progress = ModelProgress(err) if is_terminal(err) else None
     model = None
     if method.uses_model or formulating:
