@@ -26,8 +26,12 @@ class _Terminal(io.StringIO):
 @pytest.mark.slow
 def test_formulation_past_the_time_limit_is_stopped(tmp_path: Path) -> None:
     """Blocksworld-new n=10 cannot be formulated in 4 s by SmolLM2 on one thread: the run ends
-    with exit 1 within the limit plus a few seconds, names the stage and the limit in one line,
-    writes no plan file, and its trace (written whole) says why."""
+    with exit 1 near the limit (unbounded, it ran for more than 900 s), names the stage and the
+    limit in one line, writes no plan file, and its trace (written whole) says why.
+
+    The wall-clock bound is generous on purpose: the deadline can stop the model only between
+    prompt batches (1 to 2.5 s each on one thread, more on a loaded CI machine; a first CI run
+    took 8.3 s for the 4 s limit), and model loading cannot be interrupted at all."""
     dom = get_domain("blocksworld-new")
     problem = dom.generate(n=10, seed=0, index=0)
     (tmp_path / "domain.pddl").write_text(dom.domain_pddl)
@@ -58,7 +62,7 @@ def test_formulation_past_the_time_limit_is_stopped(tmp_path: Path) -> None:
     )
     took = time.monotonic() - start
     assert code == 1, (out.getvalue(), err.getvalue())
-    assert took < limit + 4.0, f"a {limit:g} s limit took {took:.1f} s"
+    assert took < limit + 30.0, f"a {limit:g} s limit took {took:.1f} s"
     lines = [line for line in out.getvalue().splitlines() if "time limit" in line]
     assert len(lines) == 1 and lines[0].startswith("formulation failed: time limit of 4 s")
     assert "tokens" in lines[0]

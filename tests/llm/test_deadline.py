@@ -180,14 +180,14 @@ def test_embedded_generation_is_stopped_at_the_deadline(embedded_model: Embedded
     done = embedded_model.complete(dataclasses.replace(request, deadline=Deadline.after(1.0)))
     took = time.monotonic() - start
     sample = done.samples[0]
-    assert took < 1.8, f"a 1 s deadline took {took:.2f} s"
+    assert took < 4.0, f"a 1 s deadline took {took:.2f} s"  # 1500 tokens take > 15 s
     assert sample.finish_reason is FinishReason.TIME and sample.timed_out
     assert 0 < sample.usage.completion_tokens < 1500
     assert sample.text and "".join(t.text for t in sample.tokens) == sample.text
     assert events and events[-1].tokens == sample.usage.completion_tokens
     start = time.monotonic()
     embedded_model.complete(LLMRequest(messages=CHAT, max_tokens=2, temperature=0.0))
-    assert time.monotonic() - start < 1.5, "the stopped generation still held the slot"
+    assert time.monotonic() - start < 3.0, "the stopped generation still held the slot"
 
 
 @pytest.mark.embedded

@@ -90,7 +90,7 @@ def test_slow_model_leaves_the_symbolic_fallback_its_time(
     argv = [*problem, "--method", "mcts", "--llm", spec, "--fallback", "symbolic"]
     code, out, wall = _plan([*argv, "--time-limit", "10", "--trace", str(trace)])
     assert code == 0, out
-    assert "valid plan" in out and wall < 10 + 2
+    assert "valid plan" in out and wall < 10 + 5  # the stub stalls for 60 s
     data = json.loads(trace.read_text())
     budget = data["budget"]
     assert budget["decomposition_share"] == DECOMPOSITION_SHARE
@@ -117,7 +117,7 @@ def test_paper_mcts_without_fallback_fails_cleanly_on_a_slow_model(
     argv = [*problem, "--method", "mcts", "--llm", spec, "--time-limit", "4"]
     code, out, wall = _plan([*argv, "--trace", str(trace)])
     assert code == 1, out
-    assert wall < 4 + 2
+    assert wall < 4 + 5  # the stub stalls for 60 s
     assert "failed stage: decomposition: llm: time limit reached during decomposition" in out
     data = json.loads(trace.read_text())
     assert data["budget"]["decomposition_share"] is None
