@@ -31,8 +31,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from nsplan.baselines import CoTPlanner
 from nsplan.domains import get_domain
 from nsplan.errors import GroundingError
+from nsplan.formulation import formulate, formulation_accuracy
+from nsplan.formulation.formulate import extract_problem
 from nsplan.llm import (
     CachedModel,
     Completion,
@@ -45,8 +48,6 @@ from nsplan.llm import (
 )
 from nsplan.llm.types import FinishReason, Sample, Usage
 from nsplan.pddl import parse_task
-from nsplan.pipeline import CoTPlanner, formulate, formulation_accuracy
-from nsplan.pipeline.formulation import extract_problem
 from nsplan.planners import Budget
 
 PAPER = ("blocksworld-new", "gripper-new", "barman-new")

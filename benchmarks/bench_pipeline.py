@@ -82,8 +82,9 @@ def main() -> None:
 
 def _llm_parse_rates(spec: str, seed: int, total: int, n: int) -> None:
     """Count answers with at least one usable subgoal, with and without the grammar."""
+    from nsplan.decomposition import LLMDecomposer
     from nsplan.llm import UsageLedger, make_model
-    from nsplan.pipeline import AutoPlanner, LLMDecomposer, NeuroSymbolicPlanner
+    from nsplan.pipeline import AutoPlanner, NeuroSymbolicPlanner
     from nsplan.planners import make_planner
 
     model = make_model(spec)

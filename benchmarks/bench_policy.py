@@ -125,9 +125,9 @@ def _model(config: str, threads: int) -> Any:
 
 
 def run_sub(args: argparse.Namespace, config: str) -> None:
+    from nsplan.decomposition.examples import planning_examples
     from nsplan.mcts import MCTSPlanner
     from nsplan.model import content_hash
-    from nsplan.pipeline.examples import planning_examples
     from nsplan.planners import Budget
     from nsplan.policy.data import load_generated, subproblems
 
@@ -188,7 +188,7 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
 
 
 def run_problem(args: argparse.Namespace, config: str) -> None:
-    from nsplan.pipeline.decompose_llm import LLMDecomposer
+    from nsplan.decomposition.llm import LLMDecomposer
     from nsplan.pipeline.methods import make_method
     from nsplan.planners import Budget
     from nsplan.policy.data import load_generated

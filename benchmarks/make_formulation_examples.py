@@ -1,16 +1,16 @@
-"""Regenerate the shipped formulation and CoT examples (src/nsplan/pipeline/examples/).
+"""Regenerate the shipped formulation and CoT examples (src/nsplan/prompts/examples/).
 
-Output is deterministic; tests/pipeline/test_cot.py checks the shipped files.
+Output is deterministic; tests/baselines/test_cot.py checks the shipped files.
 """
 
 import json
 import pathlib
 import time
 
+from nsplan.baselines.cot import build_cot_example
 from nsplan.domains import DOMAINS, get_domain
+from nsplan.formulation.examples import FormulationExample
 from nsplan.pddl import parse_task
-from nsplan.pipeline.cot import build_cot_example
-from nsplan.pipeline.formulation_examples import FormulationExample
 from nsplan.planners import Budget, make_planner
 
 fd = make_planner("fd", alias="seq-opt-lmcut")
@@ -28,7 +28,7 @@ for name in sorted(DOMAINS):
         objects=p.objects,
         source=f"examples/{name}/formulation.json: generated {p.name} (n={n}, seed=99, index=0)",
     )
-    d = pathlib.Path(f"src/nsplan/pipeline/examples/{name}")
+    d = pathlib.Path(f"src/nsplan/prompts/examples/{name}")
     d.mkdir(parents=True, exist_ok=True)
     (d / "formulation.json").write_text(json.dumps(ex.to_record(), indent=2) + "\n")
     import re

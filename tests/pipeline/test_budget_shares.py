@@ -19,6 +19,7 @@ import pytest
 
 from llm.llm_stub import Behaviour, StubServer, free_port
 from nsplan.cli.main import main
+from nsplan.decomposition.base import Decomposition
 from nsplan.domains import get_domain
 from nsplan.errors import LLMConnectionError
 from nsplan.llm import (
@@ -32,11 +33,10 @@ from nsplan.llm import (
 )
 from nsplan.mcts.planner import MODEL_SHARE, MCTSPlanner
 from nsplan.model import Literal, State, Task
-from nsplan.pipeline.decomposition import Decomposition
 from nsplan.pipeline.methods import make_method
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
-from nsplan.pipeline.search import WeightedAStar
 from nsplan.planners import Budget
+from nsplan.planners.bitset import WeightedAStar
 from pipeline_support import generated
 
 # Imported before the runs: the openai SDK's first import takes seconds on a loaded machine

@@ -11,19 +11,16 @@ import pytest
 
 from mcts import mcts_support
 from nsplan.cli.main import main
+from nsplan.decomposition import build_example, subgoals_from_plan
+from nsplan.decomposition.agenda import AgendaDecomposer
+from nsplan.decomposition.base import NoDecomposer
+from nsplan.decomposition.examples import load_example
 from nsplan.domains import get_domain
 from nsplan.errors import ConfigError
+from nsplan.mcts import planning_examples
 from nsplan.model import Plan, Task, validate
 from nsplan.pddl import load_task, parse_task
-from nsplan.pipeline import (
-    build_example,
-    make_method,
-    planning_examples,
-    subgoals_from_plan,
-)
-from nsplan.pipeline.agenda import AgendaDecomposer
-from nsplan.pipeline.decomposition import NoDecomposer
-from nsplan.pipeline.examples import load_example
+from nsplan.pipeline import make_method
 from nsplan.pipeline.planner import NeuroSymbolicPlanner
 from nsplan.planners import Budget, Planner
 from pipeline_support import generated
@@ -185,7 +182,6 @@ def test_trace_and_records_do_not_depend_on_hash_seed() -> None:
     """The agenda's order and the plan are the same under two PYTHONHASHSEEDs."""
     import os
     import subprocess
-    import sys
 
     code = (
         "import json;from nsplan.pddl import load_task;from nsplan.pipeline import make_method;"
@@ -249,23 +245,6 @@ def test_model_methods_build_planners_named_after_the_method(
         assert isinstance(planner, NeuroSymbolicPlanner)
         assert type(planner.decomposer) is decomposer
         assert planner.subgoal_planner.name == "mcts"
-
-
-@pytest.mark.parametrize(
-    ("spec", "module"),
-    [
-        ("mcts:decomposer=agenda", "nsplan.mcts"),
-        ("mcts-nodecomp", "nsplan.mcts"),
-        ("cot", "nsplan.pipeline.cot"),
-    ],
-)
-def test_a_missing_optional_module_is_a_config_error_naming_it(
-    spec: str, module: str, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """When the method's module cannot be imported, make_method raises ConfigError naming it."""
-    monkeypatch.setitem(sys.modules, module, None)  # makes ``import module`` fail
-    with pytest.raises(ConfigError, match=f"needs {module}, which is not installed here"):
-        make_method(spec, model=mcts_support.ScriptedModel([[GOOD]]))
 
 
 @pytest.mark.parametrize("ns", [3, 4])

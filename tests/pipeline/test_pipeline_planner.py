@@ -6,17 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from nsplan.decomposition import AgendaDecomposer, NoDecomposer
 from nsplan.model import validate
 from nsplan.pddl import load_task
-from nsplan.pipeline import (
-    STATS_KEYS,
-    AgendaDecomposer,
-    NeuroSymbolicPlanner,
-    NoDecomposer,
-    WeightedAStar,
-    make_method,
-)
+from nsplan.pipeline import STATS_KEYS, NeuroSymbolicPlanner, make_method
 from nsplan.planners import Budget, Status
+from nsplan.planners.bitset import WeightedAStar
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
@@ -108,7 +103,7 @@ class _TwoSteps:
     name = "two-steps"
 
     def decompose(self, task, state, goal, budget):  # type: ignore[no-untyped-def]
-        from nsplan.pipeline import Decomposition
+        from nsplan.decomposition import Decomposition
 
         return Decomposition(((goal[0],), tuple(goal)), {"decomposer": self.name})
 

@@ -8,7 +8,6 @@ import pytest
 
 from nsplan.model import Task, validate
 from nsplan.pddl import load_task, parse_task
-from nsplan.pipeline.search import WeightedAStar
 from nsplan.planners import (
     BreadthFirstSearch,
     Budget,
@@ -17,6 +16,7 @@ from nsplan.planners import (
     Planner,
     Status,
 )
+from nsplan.planners.bitset import WeightedAStar
 from support import DATA
 
 DERIVED = DATA / "derived"

@@ -2,7 +2,7 @@
 
 Exit 0 with a validated plan, 1 when no valid plan was found (the summary and the trace
 name the failed stage and why), 2 for unusable input. With ``--scene``/``--goal`` or
-``--from-json`` the problem is first formulated by the model (``nsplan.pipeline.formulation``).
+``--from-json`` the problem is first formulated by the model (``nsplan.formulation.formulate``).
 """
 
 from __future__ import annotations
@@ -281,8 +281,7 @@ def _formulate(
     progress: ModelProgress | None,
 ) -> tuple[Task | None, dict[str, Any], str]:
     """Run the formulation stage; return the task (None on failure), its record, and why not."""
-    import importlib
-
+    from nsplan.formulation import formulate
     from nsplan.pddl import read_text
 
     domain_text = read_text(args.domain)
@@ -307,10 +306,6 @@ def _formulate(
         goal = args.goal
     if not goal.strip():
         raise ConfigError("formulation needs a goal: the goal text is empty")
-    try:
-        formulation_mod = importlib.import_module("nsplan.pipeline.formulation")
-    except ImportError as exc:
-        raise ConfigError(f"formulation needs nsplan.pipeline.formulation: {exc}") from None
     image = None
     if args.image:
         from nsplan.llm import Image
@@ -321,7 +316,7 @@ def _formulate(
     else:
         progress.start("formulating the problem")
     try:
-        res = formulation_mod.formulate(
+        res = formulate(
             domain_text,
             scene,
             goal,

@@ -8,11 +8,13 @@
     result = planner.solve(subtask, Budget(time_s=60))
     result.details["pure_success"], result.stats["fallback_used"]
 
-The parts are separate so each can be tested and timed alone: ``sampling`` (prompt, plans
-and action weights), ``tree`` (the precondition-checked state tree), ``search`` (MCTS on
-the fixed tree), ``render`` (DOT/SVG/PNG pictures) and ``planner`` (the Planner).
+The parts are separate so each can be tested and timed alone: ``examples`` (in-context
+sub-problems), ``sampling`` (prompt, plans and action weights), ``tree`` (the
+precondition-checked state tree), ``search`` (MCTS on the fixed tree), ``render``
+(DOT/SVG/PNG pictures) and ``planner`` (the Planner).
 """
 
+from nsplan.mcts.examples import planning_examples
 from nsplan.mcts.planner import CONSTRAIN_MODES, DEFAULT_TEMPERATURE, SAMPLING_STAGE, MCTSPlanner
 from nsplan.mcts.render import render_images, tree_dot, write_tree
 from nsplan.mcts.sampling import (
@@ -59,6 +61,7 @@ __all__ = [
     "mcts_search",
     "parse_samples",
     "plan_prompt",
+    "planning_examples",
     "render_images",
     "rollout",
     "state_difference",

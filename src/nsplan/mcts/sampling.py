@@ -30,10 +30,8 @@ import re
 from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass
-from importlib import resources
 from string import Template
 
-from nsplan.errors import ConfigError
 from nsplan.llm import (
     ChatMessage,
     Completion,
@@ -45,6 +43,7 @@ from nsplan.llm import (
 )
 from nsplan.model import Atom, Literal, Plan, PlanStep, Task, atom_str
 from nsplan.model.schema import ActionSchema, AtomTemplate
+from nsplan.prompts import prompt_text
 
 __all__ = [
     "PROMPT_VERSION",
@@ -57,7 +56,7 @@ __all__ = [
     "plan_prompt",
 ]
 
-#: The prompt file under ``nsplan/mcts/prompts/`` used for plan sampling.
+#: The prompt file under ``nsplan/prompts/`` used for plan sampling.
 PROMPT_VERSION = "plan_v1"
 
 # One "(name arg ...)" group anywhere on the line; names are PDDL identifiers.
@@ -150,10 +149,7 @@ def plan_prompt(
     ``feedback`` lines (e.g. actions that were inapplicable in an earlier round) are added
     after the task so that a re-sampling round can tell the model what went wrong.
     """
-    try:
-        text = resources.files("nsplan.mcts").joinpath(f"prompts/{version}.txt").read_text("utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"no plan prompt named {version!r}") from None
+    text = prompt_text(version)
     shots = []
     for i, ex in enumerate(examples, start=1):
         plan = "\n".join(str(s) for s in ex.plan.steps)

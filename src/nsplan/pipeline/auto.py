@@ -18,8 +18,8 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from nsplan.errors import ConfigError
-from nsplan.pipeline.search import WeightedAStar
 from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.planners.bitset import WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.model import Task

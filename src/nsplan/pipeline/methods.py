@@ -10,7 +10,7 @@ and a builder; no import-by-string. Every method is a ``Planner``, and all but `
   Downward ``alias`` lama-first), ``search`` (in-process only) or ``fd``.
 - ``auto``: like ``symbolic`` with ``planner=auto``, and the MCTS planner in the chain for
   sub-problems the probe cannot solve when a model is given (``mcts=true``).
-- ``cot``: the chain-of-thought baseline (``nsplan.pipeline.cot``).
+- ``cot``: the chain-of-thought baseline (``nsplan.baselines.cot``).
 - ``mcts`` / ``mcts-nodecomp``: the MCTS LLM planner per subgoal / on the whole problem.
 
 Defaults and the paper. ``mcts`` and ``mcts-nodecomp`` default to the paper's configuration
@@ -38,19 +38,22 @@ runs out of it fails the run, as it would have in the paper.
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from nsplan.baselines.cot import CoTPlanner
+from nsplan.decomposition.agenda import AgendaDecomposer
+from nsplan.decomposition.base import Decomposer, NoDecomposer
 from nsplan.errors import ConfigError
-from nsplan.pipeline.agenda import AgendaDecomposer
+from nsplan.mcts import MCTSPlanner, adapter_prompt, planning_examples
+from nsplan.mcts.planner import MODEL_SHARE
 from nsplan.pipeline.auto import AutoPlanner
-from nsplan.pipeline.decomposition import Decomposer, NoDecomposer
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
-from nsplan.pipeline.search import WeightedAStar
 from nsplan.planners import Budget, PlanResult, make_planner
+from nsplan.planners.bitset import WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.llm import LanguageModel, UsageLedger
@@ -166,7 +169,7 @@ def _decomposer(
         return AgendaDecomposer(merge_steps=p["merge"])
     if p["decomposer"] == "none":
         return NoDecomposer()
-    from nsplan.pipeline.decompose_llm import LLMDecomposer
+    from nsplan.decomposition.llm import LLMDecomposer
 
     return LLMDecomposer(
         _need_model(model, "decomposer=llm"), constrain=p["grammar"], seed=seed, ledger=ledger
@@ -246,8 +249,7 @@ def _build_cot(
     p: dict[str, Any], model: LanguageModel | None, seed: int, ledger: UsageLedger | None
 ) -> Planner:
     model = _need_model(model, "method cot")
-    cot = _optional("nsplan.pipeline.cot", "the CoT planner")
-    planner: Planner = cot.CoTPlanner(model, constrain=p["grammar"], seed=seed, ledger=ledger)
+    planner: Planner = CoTPlanner(model, constrain=p["grammar"], seed=seed, ledger=ledger)
     return planner
 
 
@@ -268,8 +270,7 @@ def _mcts_method(
 
 def _model_share() -> float:
     """Return the MCTS planner's model share when a symbolic planner follows it."""
-    share: float = _optional("nsplan.mcts.planner", "the MCTS planner").MODEL_SHARE
-    return share
+    return MODEL_SHARE
 
 
 def _build_mcts(
@@ -286,13 +287,6 @@ def _build_mcts_nodecomp(
     )
 
 
-def _optional(module: str, what: str) -> Any:
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise ConfigError(f"{what} needs {module}, which is not installed here: {exc}") from None
-
-
 class _PerDomainMCTS:
     """Build the MCTS planner on first use per domain: its examples depend on the domain."""
 
@@ -306,7 +300,6 @@ class _PerDomainMCTS:
         *,
         model_share: float = 1.0,
     ) -> None:
-        self._mod = _optional("nsplan.mcts", "the MCTS planner")
         self._p, self._model, self._seed, self._ledger = p, model, seed, ledger
         self._fallback = fallback
         self._model_share = model_share
@@ -321,13 +314,9 @@ class _PerDomainMCTS:
         """Solve with the MCTS planner built for this task's domain."""
         planner = self._by_domain.get(task.domain_pddl)
         if planner is None:
-            from pathlib import Path
-
-            from nsplan.pipeline.examples import planning_examples
-
             p = self._p
             # A tuned policy is prompted without examples (its adapter names its prompt).
-            tuned = self._mod.adapter_prompt(self._model) is not None
+            tuned = adapter_prompt(self._model) is not None
             kwargs: dict[str, Any] = {
                 "examples": () if tuned else planning_examples(task, 3, self._seed),
                 "ns": p["ns"],
@@ -341,7 +330,7 @@ class _PerDomainMCTS:
                 "temperature": p["temperature"],
                 "model_share": self._model_share,
             }
-            planner = self._mod.MCTSPlanner(self._model, **kwargs)
+            planner = MCTSPlanner(self._model, **kwargs)
             self._by_domain[task.domain_pddl] = planner
         result: PlanResult = planner.solve(task, budget)
         return result

@@ -30,10 +30,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from nsplan.decomposition.base import Decomposer, Decomposition
 from nsplan.errors import LLMError, NsplanError
 from nsplan.model import Literal, Plan, holds_all, validate
 from nsplan.pipeline.aggregate import eliminate_actions, join_plans, validate_plan
-from nsplan.pipeline.decomposition import Decomposer, Decomposition
 from nsplan.planners import Budget, PlanResult, Status, make_subtask
 
 if TYPE_CHECKING:
@@ -143,7 +143,7 @@ class NeuroSymbolicPlanner:
             raise ValueError(f"decomposition_share must be in (0, 1], got {decomposition_share}")
         self._decomposition_share = decomposition_share
         if redecomposer is None:
-            from nsplan.pipeline.agenda import AgendaDecomposer
+            from nsplan.decomposition.agenda import AgendaDecomposer
 
             redecomposer = AgendaDecomposer(clock=clock)
         self.decomposer = decomposer

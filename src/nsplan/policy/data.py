@@ -208,7 +208,7 @@ def subproblems(task: Task, budget: Budget) -> list[tuple[Task, Plan]]:
     The goal-agenda decomposer splits the goal; each sub-task starts in the state the
     sub-plans before it reached (``NeuroSymbolicPlanner`` with a recording subgoal planner).
     """
-    from nsplan.pipeline.agenda import AgendaDecomposer
+    from nsplan.decomposition.agenda import AgendaDecomposer
     from nsplan.pipeline.planner import NeuroSymbolicPlanner
 
     recorder = _Recorder()
@@ -239,11 +239,11 @@ def problem_examples(
     ``heldout`` is required so that no caller makes training data without saying what it
     keeps out; ``None`` keeps nothing out (for looking at examples, not for training).
     """
+    from nsplan.decomposition.agenda import AgendaDecomposer
+    from nsplan.decomposition.examples import decomposition_example
+    from nsplan.decomposition.llm import decomposition_prompt
+    from nsplan.formulation.formulate import formulation_example, formulation_messages
     from nsplan.pddl import parse_problem
-    from nsplan.pipeline.agenda import AgendaDecomposer
-    from nsplan.pipeline.decompose_llm import decomposition_prompt
-    from nsplan.pipeline.examples import decomposition_example
-    from nsplan.pipeline.formulation import formulation_example, formulation_messages
 
     unknown = sorted(set(tasks) - set(TASKS))
     if unknown:

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+from nsplan.decomposition import DecompositionExample, LLMDecomposer
 from nsplan.grammars.literals import literal_list_grammar
 from nsplan.llm import UsageLedger
 from nsplan.model import validate
-from nsplan.pipeline import (
-    DecompositionExample,
-    LLMDecomposer,
-    NeuroSymbolicPlanner,
-    WeightedAStar,
-)
+from nsplan.pipeline import NeuroSymbolicPlanner
 from nsplan.planners import Budget
+from nsplan.planners.bitset import WeightedAStar
 from pipeline_support import ScriptedModel, generated
 
 

@@ -30,7 +30,6 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from importlib import resources
 from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError
@@ -43,8 +42,8 @@ from nsplan.model.atoms import atom_str
 from nsplan.model.plan import Plan, PlanStep
 from nsplan.model.task import Task
 from nsplan.model.validate import validate
-from nsplan.pipeline.formulation_examples import load_prompt
 from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.prompts import example_text, load_prompt
 
 __all__ = ["CoTExample", "CoTPlanner", "build_cot_example", "cot_plan_grammar", "load_cot_examples"]
 
@@ -123,12 +122,9 @@ def build_cot_example(task: Task, plan: Plan, source: str = "") -> CoTExample:
 def load_cot_examples(domain_name: str) -> tuple[CoTExample, ...]:
     """Return the shipped worked examples of a benchmark domain (registry name), maybe none."""
     out: list[CoTExample] = []
-    folder = resources.files("nsplan.pipeline").joinpath(f"examples/{domain_name}")
     for i in range(1, 10):
-        ref = folder.joinpath(f"cot-{i}.json")
-        try:
-            text = ref.read_text("utf-8")
-        except (FileNotFoundError, OSError):
+        text = example_text(domain_name, f"cot-{i}.json")
+        if text is None:
             break
         out.append(CoTExample.from_record(json.loads(text), f"examples/{domain_name}/cot-{i}.json"))
     return tuple(out)
@@ -137,7 +133,7 @@ def load_cot_examples(domain_name: str) -> tuple[CoTExample, ...]:
 def _examples_for(task: Task) -> tuple[CoTExample, ...]:
     """Shipped examples whose registry domain is this task's domain (matched by text)."""
     from nsplan.domains import DOMAINS
-    from nsplan.pipeline.formulation_examples import _normalise
+    from nsplan.formulation.examples import _normalise
 
     key = _normalise(task.domain_pddl)
     for name in sorted(DOMAINS):

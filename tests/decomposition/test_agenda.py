@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from nsplan.decomposition import AgendaDecomposer
 from nsplan.model import Literal
 from nsplan.pddl import load_task
-from nsplan.pipeline import AgendaDecomposer
 from nsplan.planners import Budget
 from pipeline_support import generated
 

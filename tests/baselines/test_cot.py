@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import json
-from importlib import resources
 
 import pytest
 
+from nsplan.baselines import CoTPlanner, load_cot_examples
+from nsplan.baselines.cot import cot_plan_grammar, parse_answer
 from nsplan.domains import DOMAINS, get_domain
 from nsplan.model import Plan, validate
 from nsplan.pddl import parse_task
-from nsplan.pipeline import CoTPlanner, load_cot_examples
-from nsplan.pipeline.cot import cot_plan_grammar, parse_answer
 from nsplan.planners import Budget, Planner, Status
+from nsplan.prompts import example_text
 from pipeline.formul_fake import ScriptedModel
 
 
@@ -109,8 +109,9 @@ def test_shipped_examples_are_valid(name: str) -> None:
         task = parse_task(dom.domain_pddl, ex.problem_pddl)
         assert validate(task, Plan.of(ex.plan)).valid
         assert all(step in ex.reasoning for step in ex.plan)
-    folder = resources.files("nsplan.pipeline").joinpath(f"examples/{name}")
-    form = json.loads(folder.joinpath("formulation.json").read_text("utf-8"))
+    text = example_text(name, "formulation.json")
+    assert text is not None, f"no shipped formulation example for {name}"
+    form = json.loads(text)
     n = 1 if "barman" in name else max(dom.min_n, 2)
     truth = dom.generate(n=n, seed=99, index=0)
     shown = parse_task(dom.domain_pddl, form["problem_pddl"])

@@ -8,8 +8,8 @@ import pytest
 
 from nsplan.model import Literal, validate
 from nsplan.pddl import load_task
-from nsplan.pipeline import WeightedAStar
 from nsplan.planners import BreadthFirstSearch, Budget, Status
+from nsplan.planners.bitset import WeightedAStar
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"

@@ -9,11 +9,11 @@ import pytest
 
 from nsplan.domains import get_domain
 from nsplan.errors import ConfigError, PDDLError
+from nsplan.formulation import formulate, formulation_accuracy
+from nsplan.formulation.formulate import extract_problem
 from nsplan.grammars import candidate_objects, domain_signature, problem_grammar
 from nsplan.llm import Image, UsageLedger
 from nsplan.pddl import parse_task
-from nsplan.pipeline import formulate, formulation_accuracy
-from nsplan.pipeline.formulation import extract_problem
 from pipeline.formul_fake import ScriptedModel
 from support import DATA
 
@@ -191,7 +191,7 @@ def test_scene_objects_and_types_are_found(domain: str) -> None:
     guessed from the shipped example, so the typed grammar allows the true problem."""
     d, p = _problem(domain, n=4, index=2)
     sig = domain_signature(d.domain_pddl)
-    from nsplan.pipeline.formulation_examples import formulation_example
+    from nsplan.formulation.examples import formulation_example
 
     objs = candidate_objects(p.scene_text, sig, dict(formulation_example(d.domain_pddl).objects))
     for name, typ in p.objects:
@@ -254,9 +254,9 @@ def test_accuracy_matching_scales() -> None:
 def test_synthetic_examples_check(folder: str) -> None:
     """The synthetic example of any test domain is a problem that checks against it, with a
     goal that does not already hold, and it is the same for the same seed."""
+    from nsplan.formulation import synthetic_example
+    from nsplan.formulation.formulate import check_problem
     from nsplan.pddl import parse_domain
-    from nsplan.pipeline import synthetic_example
-    from nsplan.pipeline.formulation import check_problem
 
     domain = (DATA / folder / "domain.pddl").read_text()
     ex = synthetic_example(domain, random.Random(1))

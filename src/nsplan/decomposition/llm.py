@@ -24,15 +24,16 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+from nsplan.decomposition.base import Decomposition, finish_subgoals
 from nsplan.llm import ChatMessage, Deadline, FinishReason, LLMRequest
 from nsplan.model import Literal
-from nsplan.pipeline.decomposition import Decomposition, finish_subgoals
-from nsplan.pipeline.search import BitsetTask
+from nsplan.planners.bitset import BitsetTask
+from nsplan.prompts import prompt_text
 
 if TYPE_CHECKING:
+    from nsplan.decomposition.examples import DecompositionExample
     from nsplan.llm import LanguageModel, UsageLedger
     from nsplan.model import State, Task
-    from nsplan.pipeline.examples import DecompositionExample
     from nsplan.planners import Budget
 
 __all__ = ["DECOMPOSITION_STAGE", "LLMDecomposer", "decomposition_prompt", "parse_subgoal_lines"]
@@ -114,8 +115,8 @@ class LLMDecomposer:
         self, task: Task, state: State, goal: Sequence[Literal], budget: Budget
     ) -> Decomposition:
         """Ask the model, parse and check its subgoals; fall back to the goal if none is usable."""
+        from nsplan.decomposition.examples import decomposition_example
         from nsplan.grammars.literals import literal_list_grammar
-        from nsplan.pipeline.examples import decomposition_example
 
         goal = tuple(goal)
         example = self._example or decomposition_example(task)
@@ -218,7 +219,7 @@ class LLMDecomposer:
 
 def decomposition_prompt(sub: Task, example: DecompositionExample) -> str:
     """Return the decomposition prompt for ``sub`` (also the policy's training prompt)."""
-    template = load_prompt("decompose")
+    template = prompt_text("decompose")
     return template.format(
         domain=_strip_comments(sub.domain_pddl),
         example_problem=example.problem_pddl.strip(),
@@ -246,13 +247,6 @@ def _carry_goal_literals(
         out.append(tuple(dict.fromkeys([*carried, *sg])))
         carried.extend(lit for lit in sg if lit in goal_set and lit not in carried)
     return out
-
-
-def load_prompt(name: str) -> str:
-    """Return the template ``prompts/<name>.txt`` (package data; part of every cache key)."""
-    from importlib import resources
-
-    return resources.files("nsplan.pipeline").joinpath(f"prompts/{name}.txt").read_text("utf-8")
 
 
 def _relaxed_reachable(task: Task) -> frozenset[tuple[str, tuple[str, ...]]]:

@@ -11,13 +11,14 @@ from collections.abc import Iterator
 
 import pytest
 
+from nsplan.baselines import CoTPlanner
 from nsplan.domains import get_domain
+from nsplan.formulation import formulate
+from nsplan.formulation.examples import formulation_example
 from nsplan.grammars import candidate_objects, domain_signature, problem_grammar
 from nsplan.llm import ChatMessage, LLMRequest
 from nsplan.llm.embedded import EmbeddedConfig, EmbeddedModel, find_embedded_model
 from nsplan.pddl import parse_task
-from nsplan.pipeline import CoTPlanner, formulate
-from nsplan.pipeline.formulation_examples import formulation_example
 from nsplan.planners import Budget
 
 pytestmark = [pytest.mark.embedded, pytest.mark.slow]

@@ -7,8 +7,8 @@ every subgoal holds, in order, at a point of the plan. For any other domain an e
 built from the task itself: its own objects, a start state reached by a seeded random walk
 from the initial state, a goal of atoms a further walk made true, solved by the in-process
 search; subgoals are read off the plan (goal literals in the order they become true for
-good). ``planning_examples`` cuts such solved examples into (state, subgoal, sub-plan)
-triples for the MCTS planner.
+good). The MCTS planner cuts such solved examples into (state, subgoal, sub-plan) triples
+(``nsplan.mcts.examples``).
 """
 
 from __future__ import annotations
@@ -16,38 +16,24 @@ from __future__ import annotations
 import json
 import random
 from dataclasses import dataclass
-from importlib import resources
 from typing import TYPE_CHECKING, Any
 
 from nsplan.errors import ConfigError
 from nsplan.model import Literal, Plan, validate
 from nsplan.planners.base import Budget
+from nsplan.prompts import example_text
 
 if TYPE_CHECKING:
     from nsplan.model import Atom, Task
 
 __all__ = [
     "DecompositionExample",
-    "PlanExample",
     "build_example",
     "decomposition_example",
     "explain_plan",
     "load_example",
-    "planning_examples",
     "subgoals_from_plan",
 ]
-
-try:  # the MCTS planner's own type when it is installed; the same fields otherwise
-    from nsplan.mcts import PlanExample  # type: ignore[import-not-found,unused-ignore]
-except ImportError:  # pragma: no cover - depends on which branches are merged
-
-    @dataclass(frozen=True, slots=True)
-    class PlanExample:  # type: ignore[no-redef]
-        """One in-context planning example: a state, a goal, and a plan from that state."""
-
-        state: frozenset[Atom]
-        goal: tuple[Literal, ...]
-        plan: Plan
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,11 +59,10 @@ class DecompositionExample:
 
 def load_example(domain_name: str) -> DecompositionExample | None:
     """Return the shipped example of a benchmark domain (registry name), or None."""
-    ref = resources.files("nsplan.pipeline").joinpath(f"examples/{domain_name}/decomposition.json")
-    try:
-        data = json.loads(ref.read_text("utf-8"))
-    except (FileNotFoundError, OSError):
+    text = example_text(domain_name, "decomposition.json")
+    if text is None:
         return None
+    data = json.loads(text)
     return DecompositionExample(
         problem_pddl=data["problem_pddl"],
         plan=tuple(data["plan"]),
@@ -163,7 +148,7 @@ def build_example(
     Raises ConfigError if no example can be built (the walk changes nothing, or the search
     cannot solve the walked problem in its small budget).
     """
-    from nsplan.pipeline.search import WeightedAStar
+    from nsplan.planners.bitset import WeightedAStar
 
     start = _walk(task, task.init, walk, rng)
     end = _walk(task, start, walk, rng)
@@ -199,29 +184,3 @@ def _walk(task: Task, state: frozenset[Atom], steps: int, rng: random.Random) ->
             break
         state = rng.choice(options).apply(state)
     return state
-
-
-def planning_examples(task: Task, k: int = 3, seed: int = 0) -> tuple[PlanExample, ...]:
-    """Return up to ``k`` (state, subgoal, sub-plan) examples for the task's domain.
-
-    Cut from the decomposition example's plan at its subgoals, so each is a sub-problem
-    like the ones the MCTS planner is asked to solve.
-    """
-    from nsplan.pddl import parse_problem
-
-    ex = decomposition_example(task, seed)
-    solved = parse_problem(task.domain, ex.problem_pddl)  # the task's domain, parsed once
-    plan = Plan.of(ex.plan)
-    subgoals = subgoals_from_plan(solved, plan)
-    out: list[PlanExample] = []
-    state = solved.init
-    steps: list[Any] = []
-    remaining = list(subgoals)
-    seg_start = state
-    for step in plan:
-        state = solved.ground(step.name, step.args).apply(state)
-        steps.append(step)
-        if remaining and all(lit.holds(state) for lit in remaining[0]):
-            out.append(PlanExample(seg_start, tuple(remaining.pop(0)), Plan(tuple(steps))))
-            steps, seg_start = [], state
-    return tuple(out[:k])

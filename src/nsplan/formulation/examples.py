@@ -1,9 +1,4 @@
-"""Prompt files and one-shot formulation examples: versioned package data, not code strings.
-
-A prompt file (``prompts/<name>.txt``) starts with ``version: <name>-<n>`` and holds sections
-``=== section ===`` whose text uses ``$placeholders`` (``string.Template``); the version goes
-into every record, and the text into every cache key, so changing a prompt never replays an
-old answer.
+"""One-shot formulation examples: shipped package data for the benchmarks, built for others.
 
 A formulation example is a scene and a goal with the problem PDDL that encodes them. The
 benchmark domains ship one each (``examples/<domain>/formulation.json``), made from a small
@@ -20,59 +15,17 @@ import json
 import random
 import re
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-from string import Template
 from typing import Any
 
 from nsplan.errors import ConfigError, NsplanError
+from nsplan.prompts import example_text
 
 __all__ = [
     "FormulationExample",
-    "PromptTemplate",
     "formulation_example",
-    "load_prompt",
     "synthetic_example",
 ]
-
-_SECTION = re.compile(r"^=== ([a-z0-9-]+) ===$", re.MULTILINE)
-
-
-@dataclass(frozen=True, slots=True)
-class PromptTemplate:
-    """One prompt file: its version and its named sections."""
-
-    name: str
-    version: str
-    sections: tuple[tuple[str, str], ...]
-
-    def section(self, key: str) -> str:
-        """Return one section's raw text; raises ConfigError if the file lacks it."""
-        for name, text in self.sections:
-            if name == key:
-                return text
-        raise ConfigError(f"prompt {self.name!r} has no section {key!r}")
-
-    def fill(self, key: str, **values: str) -> str:
-        """Fill one section's ``$placeholders``; a missing value is a ConfigError."""
-        try:
-            return Template(self.section(key)).substitute(values).strip("\n")
-        except (KeyError, ValueError) as exc:
-            raise ConfigError(f"prompt {self.name!r} section {key!r}: {exc}") from exc
-
-
-def load_prompt(name: str) -> PromptTemplate:
-    """Read ``prompts/<name>.txt`` from the package; raises ConfigError when malformed."""
-    try:
-        text = resources.files("nsplan.pipeline").joinpath(f"prompts/{name}.txt").read_text("utf-8")
-    except (FileNotFoundError, OSError) as exc:
-        raise ConfigError(f"no prompt file {name!r}") from exc
-    first, _, rest = text.partition("\n")
-    if not first.startswith("version: "):
-        raise ConfigError(f"prompt {name!r} must start with a 'version: ...' line")
-    parts = _SECTION.split(rest)
-    sections = tuple((parts[i], parts[i + 1]) for i in range(1, len(parts) - 1, 2))
-    return PromptTemplate(name, first.removeprefix("version: ").strip(), sections)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,10 +82,8 @@ class FormulationExample:
 
 
 def _shipped(folder: str) -> FormulationExample | None:
-    ref = resources.files("nsplan.pipeline").joinpath(f"examples/{folder}/formulation.json")
-    try:
-        text = ref.read_text("utf-8")
-    except (FileNotFoundError, OSError):
+    text = example_text(folder, "formulation.json")
+    if text is None:
         return None
     return FormulationExample.from_record(json.loads(text), f"examples/{folder}/formulation.json")
 

@@ -34,6 +34,12 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from nsplan.errors import ConfigError, ContextOverflowError, NsplanError, PDDLError
+from nsplan.formulation.examples import (
+    FormulationExample,
+    formulation_example,
+    synthetic_example,
+)
+from nsplan.formulation.score import FormulationScore, formulation_accuracy
 from nsplan.grammars.problem import candidate_objects, domain_signature, problem_grammar
 from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
@@ -48,13 +54,7 @@ from nsplan.llm.types import (
 )
 from nsplan.model.domain import Domain
 from nsplan.model.task import Task
-from nsplan.pipeline.formulation_examples import (
-    FormulationExample,
-    formulation_example,
-    load_prompt,
-    synthetic_example,
-)
-from nsplan.pipeline.formulation_score import FormulationScore, formulation_accuracy
+from nsplan.prompts import load_prompt
 
 __all__ = [
     "FormulationAttempt",

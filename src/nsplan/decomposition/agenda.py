@@ -24,11 +24,11 @@ import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
+from nsplan.decomposition.base import Decomposition, cumulative, finish_subgoals
 from nsplan.errors import ConfigError
 from nsplan.model.graph import strongly_connected_components
-from nsplan.pipeline.decomposition import Decomposition, cumulative, finish_subgoals
-from nsplan.pipeline.search import BitsetTask, WeightedAStar
 from nsplan.planners.base import Budget
+from nsplan.planners.bitset import BitsetTask, WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.model import Literal, State, Task
