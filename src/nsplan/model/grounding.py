@@ -9,34 +9,45 @@ whose positive preconditions are reachable in the delete relaxation from the ini
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Set as AbstractSet
 
 from nsplan.errors import GroundingError
 from nsplan.model.actions import GroundAction
 from nsplan.model.atoms import Atom, State
 from nsplan.model.schema import ActionSchema, AtomTemplate
 
-if TYPE_CHECKING:
-    from nsplan.model.task import Task
+__all__ = ["SuccessorGenerator", "ground_static", "relaxed_reachable"]
 
 
-def ground_static(task: Task) -> tuple[GroundAction, ...]:
+def ground_static(
+    schemas: Mapping[str, ActionSchema],
+    objects_of_type: Mapping[str, tuple[str, ...]],
+    static_predicates: AbstractSet[str],
+    static_facts: AbstractSet[Atom],
+    numeric: Mapping[Atom, int] | None = None,
+) -> tuple[GroundAction, ...]:
     """Ground every action whose static preconditions and (in)equalities hold.
 
     This depends only on the schemas, the objects and the static facts, so sub-problems of
-    one task (same objects, other fluents in init) can share it.
+    one task (same objects, other fluents in init) can share it. ``numeric`` holds the
+    function values when the problem minimises ``total-cost`` (None: every action costs 1).
     """
     candidates: list[GroundAction] = []
-    for name in sorted(task.schemas):
-        candidates.extend(_ground_schema(task, task.schemas[name]))
+    for name in sorted(schemas):
+        candidates.extend(
+            _ground_schema(schemas[name], objects_of_type, static_predicates, static_facts, numeric)
+        )
     return tuple(candidates)
 
 
-def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
-    static = task.static_predicates
-    facts = task.static_facts
-    numeric = task.numeric if task.metric else None
+def _ground_schema(
+    schema: ActionSchema,
+    objects_of_type: Mapping[str, tuple[str, ...]],
+    static: AbstractSet[str],
+    facts: AbstractSet[Atom],
+    numeric: Mapping[Atom, int] | None,
+) -> Iterator[GroundAction]:
     params = schema.params
     names = [p.name for p in params]
     depth_of = {n: i for i, n in enumerate(names)}
@@ -60,9 +71,7 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
         same[ready_at(pair) + 1].append(pair)
     for pair in schema.distinct:
         differ[ready_at(pair) + 1].append(pair)
-    domains = [
-        sorted({o for t in p.types for o in task.objects_of_type.get(t, ())}) for p in params
-    ]
+    domains = [sorted({o for t in p.types for o in objects_of_type.get(t, ())}) for p in params]
     binding: dict[str, str] = {}
 
     def value(term: str) -> str:
@@ -79,7 +88,7 @@ def _ground_schema(task: Task, schema: ActionSchema) -> Iterator[GroundAction]:
     def extend(i: int) -> Iterator[GroundAction]:
         if i == len(params):
             try:
-                yield schema.instantiate(binding, task.objects_of_type, numeric)
+                yield schema.instantiate(binding, objects_of_type, numeric)
             except GroundingError:
                 pass  # its cost function has no value: VAL cannot apply it either
             return

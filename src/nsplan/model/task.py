@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from nsplan.errors import GroundingError
 from nsplan.model.actions import GroundAction
@@ -13,11 +13,10 @@ from nsplan.model.atoms import Atom, Literal, State
 from nsplan.model.axioms import AxiomEvaluator
 from nsplan.model.domain import Domain, type_ancestors
 from nsplan.model.formula import Condition
+from nsplan.model.grounding import SuccessorGenerator, ground_static, relaxed_reachable
+from nsplan.model.objects import objects_of_type, static_facts
 from nsplan.model.schema import ActionSchema
 from nsplan.model.text import problem_text
-
-if TYPE_CHECKING:
-    from nsplan.model.grounding import SuccessorGenerator
 
 __all__ = ["Task", "type_ancestors"]
 
@@ -96,11 +95,7 @@ class Task:
     @cached_property
     def objects_of_type(self) -> Mapping[str, tuple[str, ...]]:
         """Map each type to the sorted objects of that type or a subtype."""
-        result: dict[str, list[str]] = {t: [] for t in self.supertypes}
-        for obj, typ in sorted(self.objects.items()):
-            for sup in self.supertypes.get(typ, frozenset({typ, "object"})):
-                result.setdefault(sup, []).append(obj)
-        return {t: tuple(objs) for t, objs in result.items()}
+        return objects_of_type(self.objects, self.supertypes)
 
     def is_of_type(self, obj: str, types: Iterable[str]) -> bool:
         """Tell whether ``obj`` belongs to one of ``types`` (``either`` semantics)."""
@@ -116,8 +111,7 @@ class Task:
     @cached_property
     def static_facts(self) -> frozenset[Atom]:
         """Return the initial facts of static predicates."""
-        static = self.static_predicates
-        return frozenset(a for a in self.init if a[0] in static)
+        return static_facts(self.init, self.static_predicates)
 
     def is_goal(self, state: State) -> bool:
         """Tell whether ``state`` satisfies every goal literal (and the goal condition).
@@ -179,7 +173,7 @@ class Task:
         axioms = self.axioms
         return state if axioms is None else axioms.basic(state)
 
-    # -- grounding ---------------------------------------------------------------------
+    # -- memo shared through the domain -----------------------------------------------
     @property
     def _grounding(self) -> dict[str, Any]:
         """Return the grounding memo shared by every task of this domain with these objects."""
@@ -242,12 +236,17 @@ class Task:
         """
         cached = self._memo.get("all")
         if cached is None:
-            from nsplan.model.grounding import ground_static, relaxed_reachable
-
             memo = self._grounding
             shared = memo.get("static")
             if shared is None or shared[0] != self.static_facts:
-                shared = (self.static_facts, ground_static(self))
+                candidates = ground_static(
+                    self.schemas,
+                    self.objects_of_type,
+                    self.static_predicates,
+                    self.static_facts,
+                    self.numeric if self.metric else None,
+                )
+                shared = (self.static_facts, candidates)
                 memo["static"] = shared
             axioms = self.axioms
             rules = axioms.relaxed_rules() if axioms is not None else ()
@@ -259,8 +258,6 @@ class Task:
         """Return the (cached) successor generator over ``ground_all()``."""
         gen = self._memo.get("succ")
         if gen is None:
-            from nsplan.model.grounding import SuccessorGenerator
-
             gen = SuccessorGenerator(self.ground_all())
             self._memo["succ"] = gen
         return gen
@@ -296,4 +293,13 @@ class Task:
 
     def problem_pddl(self) -> str:
         """Write this task's problem (objects, init, goal) as PDDL text."""
-        return problem_text(self)
+        return problem_text(
+            self.domain,
+            self.name,
+            self.objects,
+            self.init,
+            self.goal,
+            self.goal_condition,
+            self.numeric,
+            self.metric,
+        )

@@ -1,7 +1,9 @@
 """Write problems as PDDL text, deterministically, from model values only.
 
 This lives in the model layer, not in ``nsplan.pddl``, so that ``Task.problem_pddl`` needs
-no import of the reader: the layers stay one-way (``pddl`` -> ``model``).
+no import of the reader: the layers stay one-way (``pddl`` -> ``model``). It takes the
+problem's pieces and its ``Domain``, never a ``Task``, so ``nsplan.model.task`` calls it
+and is not imported back.
 ``nsplan.pddl.writer`` re-exports these functions, and the benchmark generators write
 through them, so there is one problem writer and one ``Atom`` type.
 
@@ -12,12 +14,13 @@ the same bytes (cache keys and generated benchmark files rely on it).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Set as AbstractSet
 
-from nsplan.model.atoms import Atom, atom_str
+from nsplan.model.atoms import Atom, Literal, atom_str
+from nsplan.model.domain import Domain
+from nsplan.model.formula import Condition
 
-if TYPE_CHECKING:
-    from nsplan.model.task import Task
+__all__ = ["problem_text", "render_problem"]
 
 
 def render_problem(
@@ -51,30 +54,42 @@ def render_problem(
     return "\n".join(lines) + "\n"
 
 
-def problem_text(task: Task) -> str:
-    """Return ``task``'s problem (objects, init, goal) as PDDL text, sorted."""
-    lines = [f"(define (problem {task.name})", f"  (:domain {task.domain_name})"]
-    constants = task.domain.constants
+def problem_text(
+    domain: Domain,
+    name: str,
+    objects: Mapping[str, str],
+    init: AbstractSet[Atom],
+    goal: Sequence[Literal],
+    goal_condition: Condition | None = None,
+    numeric: Mapping[Atom, int] | None = None,
+    metric: bool = False,
+) -> str:
+    """Return a problem of ``domain`` (objects, init, goal) as PDDL text, sorted.
+
+    ``objects`` may include the domain's constants: they are left out of ``:objects``.
+    """
+    lines = [f"(define (problem {name})", f"  (:domain {domain.name})"]
+    constants = domain.constants
     by_type: dict[str, list[str]] = {}
-    for obj, typ in task.objects.items():
+    for obj, typ in objects.items():
         if obj not in constants:
             by_type.setdefault(typ, []).append(obj)
     if by_type:
-        typed = ":typing" in task.requirements or bool(task.types)
+        typed = ":typing" in domain.requirements or bool(domain.types)
         lines.append("  (:objects")
         for typ in sorted(by_type):
             names = " ".join(sorted(by_type[typ]))
             lines.append(f"    {names} - {typ}" if typed else f"    {names}")
         lines.append("  )")
     lines.append("  (:init")
-    lines.extend(f"    {atom_str(a)}" for a in sorted(task.init))
-    lines.extend(_numeric_lines(task.numeric))
-    if task.domain.has_costs:
+    lines.extend(f"    {atom_str(a)}" for a in sorted(init))
+    lines.extend(_numeric_lines(numeric or {}))
+    if domain.has_costs:
         lines.append("    (= (total-cost) 0)")
     lines.append("  )")
-    goal = " ".join([str(lit) for lit in task.goal] + _condition_text(task))
-    lines.append(f"  (:goal (and {goal}))")
-    if task.metric:
+    condition = [] if goal_condition is None else [str(goal_condition)]
+    lines.append(f"  (:goal (and {' '.join([str(lit) for lit in goal] + condition)}))")
+    if metric:
         lines.append("  (:metric minimize (total-cost))")
     lines.append(")")
     return "\n".join(lines) + "\n"
@@ -83,7 +98,3 @@ def problem_text(task: Task) -> str:
 def _numeric_lines(values: Mapping[Atom, int]) -> Iterable[str]:
     for key in sorted(values):
         yield f"    (= {atom_str(key)} {values[key]})"
-
-
-def _condition_text(task: Task) -> list[str]:
-    return [] if task.goal_condition is None else [str(task.goal_condition)]

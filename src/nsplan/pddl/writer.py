@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from nsplan.model.atoms import Atom, atom_str
 from nsplan.model.task import Task
-from nsplan.model.text import problem_text, render_problem
+from nsplan.model.text import render_problem
 
 __all__ = ["Atom", "atom_str", "render_problem", "write_problem"]
 
 
 def write_problem(task: Task) -> str:
     """Return ``task``'s problem (objects, init, goal) as PDDL text."""
-    return problem_text(task)
+    return task.problem_pddl()
