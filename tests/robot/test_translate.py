@@ -6,10 +6,10 @@ import ast
 
 import pytest
 
-from nsplan.domains import DOMAINS
+from nsplan.domains import DOMAINS, identify
 from nsplan.errors import ConfigError, InvalidPlanError
 from nsplan.model import Plan
-from nsplan.robot import check_program, primitives_for, recognise_domain, translate
+from nsplan.robot import check_program, primitives_for, translate
 from robot.robot_support import benchmark
 
 DOMAIN_NAMES = list(DOMAINS)
@@ -20,7 +20,7 @@ def test_auto_uses_the_domain_translator_and_replays_the_plan(name: str) -> None
     """ "auto" recognises each benchmark domain, and the program makes one call per step."""
     task, plan = benchmark(name)
     program = translate(task, plan)
-    assert recognise_domain(task) == name
+    assert identify(task.domain) == name
     assert program.translator == "domain"
     assert program.domain == name
     assert len(program.calls) == len(plan)

@@ -131,15 +131,33 @@ def load_cot_examples(domain_name: str) -> tuple[CoTExample, ...]:
 
 
 def _examples_for(task: Task) -> tuple[CoTExample, ...]:
-    """Shipped examples whose registry domain is this task's domain (matched by text)."""
-    from nsplan.domains import DOMAINS
-    from nsplan.formulation.examples import _normalise
+    """Shipped examples of the benchmark domain ``identify`` names, where they fit this domain.
 
-    key = _normalise(task.domain_pddl)
-    for name in sorted(DOMAINS):
-        if _normalise(DOMAINS[name].domain_pddl) == key:
-            return load_cot_examples(name)
-    return ()
+    An example fits when its problem parses against the task's domain and its plan is valid
+    there (checked once per domain).
+    """
+    from nsplan.domains import identify
+
+    name = identify(task.domain)
+    if name is None:
+        return ()
+    return task.domain.remember(
+        "shipped-cot-examples", lambda: tuple(_fitting(task, load_cot_examples(name)))
+    )
+
+
+def _fitting(task: Task, examples: tuple[CoTExample, ...]) -> list[CoTExample]:
+    from nsplan.errors import NsplanError
+    from nsplan.pddl import parse_problem
+
+    out = []
+    for ex in examples:
+        try:
+            if validate(parse_problem(task.domain, ex.problem_pddl), Plan.of(ex.plan)).valid:
+                out.append(ex)
+        except NsplanError:
+            continue
+    return out
 
 
 def cot_plan_grammar(task: Task, *, think_lines: int = 4, max_lines: int = 40) -> str:

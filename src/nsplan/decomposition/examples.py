@@ -18,7 +18,8 @@ import random
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from nsplan.errors import ConfigError
+from nsplan.domains import identify
+from nsplan.errors import ConfigError, NsplanError
 from nsplan.model import Literal, Plan, validate
 from nsplan.planners.base import Budget
 from nsplan.prompts import example_text
@@ -72,23 +73,31 @@ def load_example(domain_name: str) -> DecompositionExample | None:
     )
 
 
-def _registry_name(task: Task) -> str | None:
-    from nsplan.domains import DOMAINS
-
-    for name in sorted(DOMAINS):
-        if DOMAINS[name].pddl_domain_name == task.domain_name:
-            return name
-    return None
-
-
 def decomposition_example(task: Task, seed: int = 0) -> DecompositionExample:
-    """Return the shipped example for the task's domain, or build one from the task."""
-    name = _registry_name(task)
-    if name is not None:
-        shipped = load_example(name)
-        if shipped is not None:
-            return shipped
+    """Return the shipped example for the task's domain, or build one from the task.
+
+    The shipped example is used only where it fits: its problem must parse against the
+    task's own domain and its plan be valid there (a renamed copy or the untyped variant of
+    a benchmark domain is the benchmark, but its example may not be written for it). The
+    check runs once per domain.
+    """
+    name = identify(task.domain)
+    shipped = load_example(name) if name is not None else None
+    if shipped is not None and task.domain.remember(
+        "shipped-decomposition-example-fits", lambda: _fits(task, shipped)
+    ):
+        return shipped
     return build_example(task, random.Random(seed))
+
+
+def _fits(task: Task, example: DecompositionExample) -> bool:
+    from nsplan.pddl import parse_problem
+
+    try:
+        solved = parse_problem(task.domain, example.problem_pddl)
+        return validate(solved, Plan.of(example.plan)).valid
+    except NsplanError:
+        return False
 
 
 def subgoals_from_plan(task: Task, plan: Plan) -> tuple[tuple[Literal, ...], ...]:

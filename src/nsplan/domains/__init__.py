@@ -13,6 +13,7 @@ Minimal plan lengths need an optimal planner: see ``nsplan.domains.optimal``.
 """
 
 from nsplan.domains.base import BenchmarkDomain, GeneratedProblem, ProblemSpec
+from nsplan.domains.identity import identify
 from nsplan.domains.registry import DOMAINS, domain_names, get_domain, paper_domains
 from nsplan.domains.render import Atom, render_problem
 from nsplan.domains.sweep import (
@@ -36,6 +37,7 @@ __all__ = [
     "domain_names",
     "generate_set",
     "get_domain",
+    "identify",
     "paper_domains",
     "render_problem",
     "write_set",

@@ -105,7 +105,8 @@ class BenchmarkDomain:
     ``--sweep`` writes this domain. ``min_n`` is the smallest size the generator accepts, and
     ``MAX_N`` the largest (for every domain). ``optimal_max_n`` is the largest size for which
     an optimal planner is worth trying by default, because optimal planning blows up quickly
-    in all of these domains.
+    in all of these domains. ``variant_files`` are other forms of the same benchmark that
+    ``nsplan.domains.identify`` recognises as it (the untyped IPC-2000 blocksworld).
     """
 
     name: str
@@ -119,11 +120,19 @@ class BenchmarkDomain:
     optimal_max_n: int
     build: BuildFn
     witness: WitnessFn
+    #: Other PDDL forms of the same benchmark (package data), e.g. the untyped IPC-2000 text.
+    variant_files: tuple[str, ...] = ()
 
     @property
     def domain_pddl(self) -> str:
         """Return the domain PDDL text, read from the package data next to the modules."""
         return resources.files("nsplan.domains").joinpath(self.pddl_file).read_text("utf-8")
+
+    @property
+    def variant_pddl(self) -> tuple[str, ...]:
+        """Return the texts of the benchmark's other PDDL forms (``identify`` knows them too)."""
+        data = resources.files("nsplan.domains")
+        return tuple(data.joinpath(f).read_text("utf-8") for f in self.variant_files)
 
     def problem_name(self, n: int, seed: int, index: int) -> str:
         """Name a problem stably, e.g. ``blocksworld-new-n05-s0-i003``."""

@@ -124,4 +124,5 @@ DOMAIN = BenchmarkDomain(
     optimal_max_n=10,
     build=build,
     witness=witness,
+    variant_files=("blocksworld_untyped.pddl",),
 )

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from nsplan.errors import ConfigError, NsplanError
+from nsplan.model.domain import Domain
 from nsplan.prompts import example_text
 
 __all__ = [
@@ -88,27 +89,28 @@ def _shipped(folder: str) -> FormulationExample | None:
     return FormulationExample.from_record(json.loads(text), f"examples/{folder}/formulation.json")
 
 
-def formulation_example(domain_text: str, rng: random.Random | None = None) -> FormulationExample:
+def formulation_example(
+    domain: Domain | str, rng: random.Random | None = None
+) -> FormulationExample:
     """Return the shipped example of a benchmark domain, else a synthetic one.
 
-    A benchmark domain is recognised by its text (the registry's domain PDDL, whitespace and
-    comments aside), not only its name, so an edited copy of a benchmark domain gets the
-    synthetic example rather than one that may no longer fit it.
+    A benchmark domain is the one ``nsplan.domains.identify`` names (the answer every stage
+    gets); its shipped example is used only if the example's problem parses against this
+    domain, so an edited copy or a variant whose example does not fit gets a synthetic one.
     """
-    from nsplan.domains import DOMAINS
+    from nsplan.domains import identify
+    from nsplan.pddl import parse_domain, parse_problem
 
-    key = _normalise(domain_text)
-    for name in sorted(DOMAINS):
-        if _normalise(DOMAINS[name].domain_pddl) == key:
-            shipped = _shipped(name)
-            if shipped is not None:
-                return shipped
-    return synthetic_example(domain_text, rng or random.Random(0))
-
-
-def _normalise(pddl: str) -> str:
-    no_comments = re.sub(r";[^\n]*", "", pddl.lower())
-    return " ".join(no_comments.replace("(", " ( ").replace(")", " ) ").split())
+    parsed = parse_domain(domain) if isinstance(domain, str) else domain
+    name = identify(parsed)
+    shipped = _shipped(name) if name is not None else None
+    if shipped is not None:
+        try:
+            parse_problem(parsed, shipped.problem_pddl)
+            return shipped
+        except NsplanError:
+            pass
+    return synthetic_example(parsed.domain_pddl, rng or random.Random(0))
 
 
 def synthetic_example(domain_text: str, rng: random.Random) -> FormulationExample:

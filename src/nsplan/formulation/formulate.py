@@ -281,7 +281,7 @@ def formulate(
     signature = domain_signature(domain)
     prompt = load_prompt("formulation")
     if example is None and use_example:
-        example = formulation_example(domain_text)
+        example = formulation_example(domain)
     if not use_example:
         example = None
     notes: list[str] = []

@@ -9,14 +9,16 @@ the same objects (every sub-problem from ``Task.with_problem``) find theirs ther
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, TypeVar
 
 from nsplan.errors import PDDLSemanticError
 from nsplan.model.axioms import DerivedRule, stratify
 from nsplan.model.schema import ActionSchema
+
+_T = TypeVar("_T")
 
 #: How many groundings (distinct object sets) a domain remembers; the oldest goes first.
 _MEMO_SIZE = 16
@@ -113,6 +115,17 @@ class Domain:
     def has_costs(self) -> bool:
         """Tell whether the domain declares ``total-cost`` (so problems may minimise it)."""
         return "total-cost" in self.functions
+
+    def remember(self, key: str, make: Callable[[], _T]) -> _T:
+        """Return the value memoised under ``key``, computing it with ``make`` the first time.
+
+        For facts about the domain that a higher layer derives once and every stage reads
+        (which benchmark domain this is); the domain itself never looks at them.
+        """
+        values: dict[str, Any] = self._memo.setdefault("remembered", {})
+        if key not in values:
+            values[key] = make()
+        return values[key]  # type: ignore[no-any-return]
 
     def grounding_memo(self, key: Any) -> dict[str, Any]:
         """Return the grounding memo for ``key`` (objects, function values, metric).

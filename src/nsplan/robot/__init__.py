@@ -13,7 +13,7 @@ Programs are never executed: ``nsplan.sim`` interprets ``calls`` with its own pr
 """
 
 from nsplan.robot.checker import check_program
-from nsplan.robot.domains import DOMAIN_PRIMITIVES, recognise_domain
+from nsplan.robot.domains import DOMAIN_PRIMITIVES
 from nsplan.robot.llm_translate import build_grammar, build_prompt
 from nsplan.robot.primitives import ActionRule, Call, Primitive, PrimitiveSet, generic_primitives
 from nsplan.robot.program import RobotProgram, render_source
@@ -32,7 +32,6 @@ __all__ = [
     "check_program",
     "generic_primitives",
     "primitives_for",
-    "recognise_domain",
     "render_source",
     "translate",
 ]

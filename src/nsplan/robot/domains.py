@@ -1,19 +1,15 @@
-"""The deterministic translators of the benchmark domains, and how a task's domain is recognised.
+"""The deterministic translators of the benchmark domains, one per registry name.
 
 Each benchmark domain gets primitives a robot engineer would write (``pick``/``place`` for
 blocks, ``move``/``pick``/``place`` for the gripper robots, ``pick``/``place``/``fill``/
 ``pour``/``shake``/``empty``/``clean`` for the barman), mapped from its action schemas.
-A task is recognised by its action signatures (schema names and arities), not by its
-domain name alone, so a renamed copy of a benchmark domain still gets its translator and a
-domain that merely shares a name but has different actions does not; the name only picks
-which of two domains with the same signatures (barman and barman-new) is reported.
+Which benchmark domain a task's domain is, is ``nsplan.domains.identify``'s answer (the
+same one every stage gets): a reformatted or renamed copy gets its translator, an edited one
+the generic translator.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
-from nsplan.model import Task
 from nsplan.robot.primitives import ActionRule, Primitive, PrimitiveSet
 
 _BLOCK_PRIMS = (
@@ -104,42 +100,3 @@ BARMAN = PrimitiveSet("barman", _BARMAN_PRIMS, _BARMAN_RULES, literals=("table",
 DOMAIN_PRIMITIVES: dict[str, PrimitiveSet] = {
     s.name: s for s in (BLOCKSWORLD_NEW, BLOCKSWORLD, GRIPPER_NEW, GRIPPER, BARMAN_NEW, BARMAN)
 }
-
-#: The arity of each action of each benchmark domain, as its PDDL declares it.
-_ARITIES: dict[str, Mapping[str, int]] = {
-    "blocksworld-new": {"pick-up": 2, "put-down": 2, "stack": 2, "unstack": 2},
-    "blocksworld": {"pick-up": 1, "put-down": 1, "stack": 2, "unstack": 2},
-    "gripper-new": {"move": 3, "pick": 4, "drop": 4},
-    "gripper": {"move": 2, "pick": 3, "drop": 3},
-    "barman-new": {
-        "grasp": 2,
-        "leave": 2,
-        "fill-shot": 5,
-        "refill-shot": 5,
-        "empty-shot": 3,
-        "clean-shot": 4,
-        "pour-shot-to-clean-shaker": 6,
-        "pour-shot-to-used-shaker": 6,
-        "empty-shaker": 5,
-        "clean-shaker": 3,
-        "shake": 6,
-        "pour-shaker-to-shot": 6,
-    },
-}
-_ARITIES["barman"] = _ARITIES["barman-new"]
-
-
-def recognise_domain(task: Task) -> str | None:
-    """Name the benchmark domain whose action signatures ``task`` has, or None.
-
-    When two benchmark domains share signatures, the one named like the task's domain wins;
-    IPC gripper's domain is called ``gripper-strips`` and IPC blocksworld's ``blocks``, so
-    those spellings count as their names too.
-    """
-    arities = {name: s.arity for name, s in task.schemas.items()}
-    matches = [name for name, table in _ARITIES.items() if dict(table) == arities]
-    if not matches:
-        return None
-    aliases = {"gripper-strips": "gripper", "blocks": "blocksworld"}
-    declared = aliases.get(task.domain_name.lower(), task.domain_name.lower())
-    return declared if declared in matches else matches[0]

@@ -9,11 +9,12 @@ primitive rules and needs no model. Whatever made the program, it goes through t
 
 from __future__ import annotations
 
+from nsplan.domains import identify
 from nsplan.errors import ConfigError, InvalidPlanError, RobotProgramError
 from nsplan.llm import LanguageModel
 from nsplan.model import Plan, Task, validate
 from nsplan.robot.checker import check_program
-from nsplan.robot.domains import DOMAIN_PRIMITIVES, recognise_domain
+from nsplan.robot.domains import DOMAIN_PRIMITIVES
 from nsplan.robot.llm_translate import ask_model
 from nsplan.robot.primitives import PrimitiveSet, generic_primitives
 from nsplan.robot.program import RobotProgram, render_source
@@ -31,12 +32,12 @@ def primitives_for(task: Task, translator: str = "auto") -> PrimitiveSet:
         raise ConfigError(f"unknown translator {translator!r}; known: {', '.join(TRANSLATORS)}")
     if translator == "generic":
         return generic_primitives(task)
-    name = recognise_domain(task)
+    name = identify(task.domain)
     if name is None:
         if translator == "domain":
             raise ConfigError(
-                f"no domain translator for domain {task.domain_name!r}: its actions match none "
-                f"of {', '.join(DOMAIN_PRIMITIVES)}; use --translator generic"
+                f"no domain translator for domain {task.domain_name!r}: it is none of the "
+                f"benchmark domains {', '.join(DOMAIN_PRIMITIVES)}; use --translator generic"
             )
         return generic_primitives(task)
     return DOMAIN_PRIMITIVES[name]

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
+from nsplan.domains import identify
 from nsplan.errors import ConfigError, InvalidPlanError
 from nsplan.model import Atom, Plan, Task, atom_str, validate
-from nsplan.robot import Call, recognise_domain, translate
+from nsplan.robot import Call, translate
 from nsplan.sim.camera import Camera, bounding_boxes
 from nsplan.sim.media import key_frame_indices, write_png, write_video
 from nsplan.sim.outcome import SimFailure, SimOutcome
@@ -93,13 +94,13 @@ def _no_scene(task: Task) -> ConfigError:
 def _make_scene(
     world: World, task: Task, arms: int, positions: Mapping[str, tuple[float, float]] | None
 ) -> Scene:
-    domain = recognise_domain(task)
+    domain = identify(task.domain)
     if domain in _BLOCKS_DOMAINS:
         from nsplan.sim.blocks import BlocksScene
 
         return BlocksScene(world, task, arms=arms, positions=positions)
     if domain in _KINEMATIC_DOMAINS:
-        from nsplan.sim.kinematic import make_kinematic_scene
+        from nsplan.sim.scenes import make_kinematic_scene
 
         return make_kinematic_scene(world, task, domain)
     raise _no_scene(task)
@@ -135,7 +136,7 @@ def simulate(
     if not report.valid:
         raise InvalidPlanError(f"refusing to simulate: {report.describe()}")
     program = translate(task, plan)
-    if recognise_domain(task) not in _BLOCKS_DOMAINS + _KINEMATIC_DOMAINS:
+    if identify(task.domain) not in _BLOCKS_DOMAINS + _KINEMATIC_DOMAINS:
         raise _no_scene(task)
     before = _existing(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -226,7 +227,7 @@ def _run(
             files.append(name)
     files.append("outcome.json")
     outcome = SimOutcome(
-        domain=recognise_domain(task) or task.domain_name,
+        domain=identify(task.domain) or task.domain_name,
         goal_holds=failure is None and not unmet,
         facts=facts,
         unmet_goals=unmet,
