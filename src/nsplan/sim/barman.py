@@ -1,6 +1,6 @@
 """The Barman scene: two hands move a shaker and shot glasses between the table and dispensers.
 
-Kinematic (see ``nsplan.sim.kinematic``): the hands and containers are rigid bodies moved
+Kinematic (toolkit in ``nsplan.sim.kinematic``): the hands and containers are rigid bodies moved
 along paths, and where a container is (on the table, at a hand) is read back from poses.
 The drinks are a symbolic model kept by the scene: ``fill`` gives a shot its dispenser's
 ingredient, ``pour`` moves the contents (into the shaker they accumulate portions), ``shake``
