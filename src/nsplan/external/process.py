@@ -45,15 +45,11 @@ inherits the pipe's write end, and while it lives the guardian does not wake.
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
-import resource
-import select
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -62,9 +58,19 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Final
 
+from nsplan.external.posix import child_setup, exit_code, read_tail, signal_group, wait_exit
+
+__all__ = [
+    "DEFAULT_TAIL_BYTES",
+    "ManagedProcess",
+    "ProcessResult",
+    "Workspace",
+    "child_setup",
+    "run_process",
+]
+
 #: Bytes of each output stream kept in a result (the end of it).
 DEFAULT_TAIL_BYTES: Final = 8 << 20
-_PR_SET_PDEATHSIG: Final = 1
 # select() cannot take a timeout beyond the platform's time_t: wait in slices of a day.
 _MAX_WAIT_SLICE_S: Final = 86_400.0
 # The guardian learns the group to kill from its first line, then waits for end-of-file.
@@ -212,7 +218,7 @@ class ManagedProcess:
         """
         proc = self._proc
         if proc is not None and proc.returncode is None and grace_s > 0 and self.poll() is None:
-            _signal_group(proc.pid, signal.SIGTERM)
+            signal_group(proc.pid, signal.SIGTERM)
             self.wait(grace_s)
         guardian, self._guardian = self._guardian, None
         if guardian is not None:
@@ -221,7 +227,7 @@ class ManagedProcess:
             os.close(self._guard_fd)
             self._guard_fd = None
         if proc is not None and proc.returncode is None:
-            _signal_group(proc.pid, signal.SIGKILL)
+            signal_group(proc.pid, signal.SIGKILL)
             self._returncode = proc.wait()
             if self._ended is None:
                 self._ended = self._clock()
@@ -264,11 +270,11 @@ class ManagedProcess:
         end = None if timeout_s is None or math.isinf(timeout_s) else time.monotonic() + timeout_s
         while True:
             left = _MAX_WAIT_SLICE_S if end is None else max(end - time.monotonic(), 0.0)
-            if _wait_exit(proc.pid, min(left, _MAX_WAIT_SLICE_S)):
+            if wait_exit(proc.pid, min(left, _MAX_WAIT_SLICE_S)):
                 info = os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
                 if info is not None:
                     self._ended = self._clock()
-                    self._returncode = _returncode(info)
+                    self._returncode = exit_code(info)
                     return True
             if end is not None and time.monotonic() >= end:
                 return False
@@ -290,7 +296,7 @@ class ManagedProcess:
         )
 
     def _read_output(self) -> tuple[str, str]:
-        return _read_tail(self._out, self._tail_bytes), _read_tail(self._err, self._tail_bytes)
+        return read_tail(self._out, self._tail_bytes), read_tail(self._err, self._tail_bytes)
 
     def mark_timed_out(self) -> None:
         """Record that the caller gave up on the program at its deadline."""
@@ -391,85 +397,3 @@ class Workspace:
             scratch=self.path,
             tail_bytes=tail_bytes,
         )
-
-
-# -- helpers -------------------------------------------------------------------------------
-
-
-def child_setup(parent_death_signal: bool, memory_mb: int | None) -> Callable[[], None] | None:
-    """Return the function the child runs between fork and exec, or None if none is needed.
-
-    Everything it uses is prepared here, in the parent: the child of a threaded process
-    should not load libraries or import modules.
-    """
-    prctl = _load_prctl() if parent_death_signal else None
-    if prctl is None and memory_mb is None:
-        return None
-    parent = os.getpid()
-    limit = None if memory_mb is None else memory_mb * (1 << 20)
-
-    def setup() -> None:
-        if prctl is not None:
-            prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-            if os.getppid() != parent:  # nsplan died before the signal was armed
-                os.kill(os.getpid(), signal.SIGKILL)
-        if limit is not None:
-            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-
-    return setup
-
-
-def _load_prctl() -> Callable[..., int] | None:
-    if not sys.platform.startswith("linux"):
-        return None
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        prctl: Callable[..., int] = libc.prctl
-    except (OSError, AttributeError):
-        return None
-    return prctl
-
-
-def _wait_exit(pid: int, timeout_s: float) -> bool:
-    """Block until ``pid`` exits or ``timeout_s`` passes; tell whether it (may have) exited."""
-    pidfd_open = getattr(os, "pidfd_open", None)
-    if pidfd_open is not None:
-        try:
-            fd = pidfd_open(pid)
-        except OSError:
-            fd = None
-        if fd is not None:
-            try:
-                ready, _, _ = select.select([fd], [], [], timeout_s)
-                return bool(ready)
-            finally:
-                os.close(fd)
-    # No pidfd (not Linux, or an old kernel): poll.
-    end = time.monotonic() + timeout_s
-    while True:
-        if os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None:
-            return True
-        if time.monotonic() >= end:
-            return False
-        time.sleep(min(0.005, max(end - time.monotonic(), 0.0)))
-
-
-def _returncode(info: os.waitid_result) -> int:
-    if info.si_code == os.CLD_EXITED:
-        return info.si_status
-    return -info.si_status  # killed or dumped by a signal, as subprocess reports it
-
-
-def _signal_group(pgid: int, signum: int) -> None:
-    try:
-        os.killpg(pgid, signum)
-    except (ProcessLookupError, PermissionError):
-        pass
-
-
-def _read_tail(stream: IO[bytes] | None, limit: int) -> str:
-    if stream is None or stream.closed:
-        return ""
-    size = stream.seek(0, os.SEEK_END)
-    stream.seek(max(0, size - limit))
-    return stream.read().decode("utf-8", errors="replace")
