@@ -36,6 +36,8 @@ def test_valid_plan_is_solved() -> None:
     prompt = model.requests[0].messages[-1].content
     assert prompt.count("Example problem:") == 2 and task.problem_pddl().strip() in prompt
     assert result.stats["llm_calls"] == 1 and result.details["constrained"]
+    assert result.usage is not None and result.usage.calls == 1
+    assert result.failure_stage is None and result.fallback is None and result.by_model
     assert len(result.details["examples_used"]) == 2
     json.dumps(result.to_record())
 
@@ -49,6 +51,8 @@ def test_invalid_plan_names_its_first_bad_step() -> None:
     assert result.status is Status.UNSOLVED_INCOMPLETE and result.plan is None
     assert result.details["first_invalid_step"] == 1
     assert "step 2" in result.details["failure_reason"]
+    assert result.failure_stage == "planning"
+    assert result.failure_reason == result.details["failure_reason"]
     assert len(result.details["parsed_actions"]) == 2
 
 
@@ -78,6 +82,8 @@ def test_context_overflow_drops_examples() -> None:
     result = CoTPlanner(model, n_examples=2).solve(task, Budget(time_s=30))
     assert result.solved and len(result.details["examples_used"]) == 1
     assert result.stats["llm_calls"] == 2
+    # Read from the ledger: one answered call, one that overflowed (booked as an error).
+    assert result.usage is not None and (result.usage.calls, result.usage.errors) == (1, 1)
 
 
 def test_unconstrained_sends_no_grammar() -> None:

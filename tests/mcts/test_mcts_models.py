@@ -34,11 +34,11 @@ def model() -> Iterator[EmbeddedModel]:
 def _check_honest(result: PlanResult, task: object) -> None:
     if result.solved:
         assert result.plan is not None and validate(task, result.plan).valid  # type: ignore[arg-type]
-        assert result.details["pure_success"] is (result.stats["fallback_used"] == 0)
+        assert result.by_model is (result.stats["fallback_used"] == 0)
     else:
         assert result.plan is None
         assert result.status in (Status.UNSOLVED_INCOMPLETE, Status.TIMEOUT)
-        assert result.details["pure_success"] is False
+        assert result.by_model is False
 
 
 @pytest.mark.parametrize(
@@ -72,9 +72,9 @@ def test_embedded_model_gives_a_valid_plan_or_a_clean_failure(
     assert sum(tree["dropped_by_reason"].values()) == result.stats["dropped_actions"]
     if fallback:
         assert result.solved
-        used = not result.details["pure_success"]
+        used = not result.by_model
         assert result.stats["fallback_used"] == int(used)
-        assert result.details["fallback"] == ("symbolic" if used else None)
+        assert result.fallback == ("symbolic" if used else None)
 
 
 def test_plan_sampling_through_openai_against_a_real_llama_server(

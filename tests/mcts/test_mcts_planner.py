@@ -9,10 +9,16 @@ import pytest
 
 from mcts.mcts_support import ScriptedModel, examples, generated, segment
 from nsplan.errors import ConfigError
-from nsplan.llm import UsageLedger
+from nsplan.llm import LLMRequest, UsageLedger
 from nsplan.mcts import MCTSPlanner, plan_prompt
 from nsplan.model import Plan, Task, validate
 from nsplan.planners import Budget, PlanResult, Status, make_planner
+
+
+def plan_request() -> LLMRequest:
+    """A one-sample request (for a call booked to a ledger before the planner's)."""
+    return LLMRequest(prompt="earlier")
+
 
 GOOD = "(unstack b2 b1)\n(put-down b2 p1)\n(pick-up b1 t1)"
 BAD = "(unstack b2 b1)\n(pick-up b1 t1)"  # the hand is full: pick-up is inapplicable
@@ -36,7 +42,7 @@ def test_solves_when_a_sample_reaches_the_subgoal(sub: Task) -> None:
     assert result.solved and result.plan is not None
     assert validate(sub, result.plan).valid
     assert [str(s) for s in result.plan] == GOOD.split("\n")
-    assert result.details["pure_success"] is True and result.details["fallback"] is None
+    assert result.by_model is True and result.fallback is None
     assert result.stats["fallback_used"] == 0 and result.stats["samples"] == 3
     assert result.stats["llm_calls"] == 1 and result.stats["dropped_actions"] == 1
     assert result.details["constrain"] == "grammar" and result.details["weights"] == "logprob"
@@ -60,7 +66,7 @@ def test_resamples_and_tells_the_model_what_was_inapplicable(sub: Task) -> None:
     """No goal in the first tree: a second round is sampled with feedback, then solved."""
     model = ScriptedModel([[BAD], [GOOD]])
     result = _planner(model, resample_rounds=1).solve(sub, Budget(30))
-    assert result.solved and result.details["pure_success"] is True
+    assert result.solved and result.by_model is True
     assert result.stats["resample_rounds"] == 1 and result.stats["llm_calls"] == 2
     second = model.requests[1].messages[0].content
     assert "(pick-up b1 t1) was not applicable" in second
@@ -73,7 +79,7 @@ def test_fails_cleanly_without_fallback(sub: Task) -> None:
     result = _planner(model, resample_rounds=2, tell_inapplicable=False).solve(sub, Budget(30))
     assert result.status is Status.UNSOLVED_INCOMPLETE and result.plan is None
     assert result.stats["llm_calls"] == 3 and result.stats["mcts_iterations"] == 0
-    assert result.details["pure_success"] is False
+    assert result.by_model is False
     assert "was not applicable" not in model.requests[2].messages[0].content
 
 
@@ -83,7 +89,7 @@ def test_falls_back_to_the_symbolic_planner_and_says_so(sub: Task) -> None:
     planner = _planner(model, resample_rounds=0, fallback=make_planner("bfs"))
     result = planner.solve(sub, Budget(30))
     assert result.solved and result.plan is not None and validate(sub, result.plan).valid
-    assert result.details["pure_success"] is False and result.details["fallback"] == "symbolic"
+    assert result.by_model is False and result.fallback == "symbolic"
     assert result.stats["fallback_used"] == 1
 
 
@@ -156,6 +162,34 @@ def test_constrain_none_sends_no_grammar_and_ledger_books_calls(sub: Task) -> No
     result = _planner(model, constrain="none", ledger=ledger).solve(sub, Budget(30))
     assert model.requests[0].grammar is None and result.details["constrain"] == "none"
     assert ledger.stage("mcts-sampling").calls == 1
+
+
+def test_usage_is_read_from_the_ledger_of_this_solve(sub: Task) -> None:
+    """The result's usage and llm stats are the ledger's delta: a shared ledger's earlier
+    calls are not counted, and a planner given no ledger keeps its own."""
+    ledger = UsageLedger()
+    earlier = ledger.meter(ScriptedModel([[GOOD]]), "earlier")
+    earlier.complete(plan_request())
+    model = ScriptedModel([[BAD], [GOOD]])
+    result = _planner(model, resample_rounds=1, ledger=ledger).solve(sub, Budget(30))
+    usage = result.usage
+    assert usage is not None and usage.calls == 2 == result.stats["llm_calls"]
+    assert usage.prompt_tokens == 20 == result.stats["prompt_tokens"]
+    assert usage.completion_tokens == 30 == result.stats["completion_tokens"]
+    assert [name for name, _ in usage.stages] == ["mcts-sampling"]
+    assert ledger.total().calls == 3  # the earlier call stays in the ledger, not the result
+    own = _planner(ScriptedModel([[GOOD]])).solve(sub, Budget(30))
+    assert own.usage is not None and own.usage.calls == 1 == own.stats["llm_calls"]
+    record = json.loads(json.dumps(result.to_record()))
+    assert record["usage"]["calls"] == 2 and record["fallback"] is None
+
+
+def test_unsolved_result_names_its_stage_and_reason(sub: Task) -> None:
+    """A result without a plan says where (planning) and why (its message), typed."""
+    result = _planner(ScriptedModel([[BAD]])).solve(sub, Budget(30))
+    assert result.failure_stage == "planning" and result.failure_reason == result.message
+    solved = _planner(ScriptedModel([[GOOD]])).solve(sub, Budget(30))
+    assert solved.failure_stage is None and solved.failure_reason is None
 
 
 def test_grammar_first_restricts_the_first_line_to_applicable_actions(sub: Task) -> None:

@@ -42,7 +42,7 @@ from nsplan.model.atoms import atom_str
 from nsplan.model.plan import Plan, PlanStep
 from nsplan.model.task import Task
 from nsplan.model.validate import validate
-from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.planners.base import Budget, PlanResult, Status, UsageMark
 from nsplan.prompts import example_text, load_prompt
 
 __all__ = ["CoTExample", "CoTPlanner", "build_cot_example", "cot_plan_grammar", "load_cot_examples"]
@@ -217,7 +217,9 @@ class CoTPlanner:
         self._constrain = constrain
         self._max_tokens = max_tokens
         self._seed = seed
-        self._ledger = ledger
+        # Usage is read from one ledger: the method's, or this planner's own.
+        self._ledger = ledger if ledger is not None else UsageLedger()
+        self._metered = self._ledger.meter(model, STAGE)
         self._max_lines = max_lines
         self._think_lines = think_lines
         self._prompt = load_prompt("cot")
@@ -249,16 +251,15 @@ class CoTPlanner:
     def solve(self, task: Task, budget: Budget) -> PlanResult:
         """Ask for a plan with chain-of-thought and validate it; success only if valid."""
         start = time.perf_counter()
+        mark = UsageMark.of(self._ledger)
         examples = list(self._examples if self._examples is not None else _examples_for(task))
         examples = examples[: self._n_examples]
-        model = self._ledger.meter(self._model, STAGE) if self._ledger is not None else self._model
         grammar = (
             cot_plan_grammar(task, think_lines=self._think_lines, max_lines=self._max_lines)
             if self._constrain
             else None
         )
         details: dict[str, Any] = {"prompt_version": self._prompt.version, "constrained": False}
-        stats = {"llm_calls": 0, "prompt_tokens": 0, "completion_tokens": 0, "llm_time_s": 0.0}
         completion = None
         keys: list[str] = []
         while True:
@@ -271,23 +272,19 @@ class CoTPlanner:
             )
             keys.append(request_key(self._model.identity, request))
             try:
-                completion = model.complete(request)
+                completion = self._metered.complete(request)
                 break
             except ContextOverflowError as exc:
-                stats["llm_calls"] += 1
                 if not examples:
                     details["failure_reason"] = f"context overflow: {exc}"
                     break
                 examples.pop()  # fewer examples rather than no answer; recorded below
         details["examples_used"] = [ex.source for ex in examples]
         details["request_keys"] = keys
+        run = _Solve(start, mark, budget)
         if completion is None:
-            return self._result(Status.ERROR, None, start, stats, details, budget)
+            return self._result(run, Status.ERROR, None, details)
         sample = completion.samples[0]
-        stats["llm_calls"] += 1
-        stats["prompt_tokens"] += completion.usage.prompt_tokens
-        stats["completion_tokens"] += completion.usage.completion_tokens
-        stats["llm_time_s"] += completion.usage.wall_time_s
         details["constrained"] = (
             grammar is not None and Fallback.NO_GRAMMAR not in completion.fallbacks
         )
@@ -299,27 +296,31 @@ class CoTPlanner:
             details["failure_reason"] = (
                 "empty answer" if not sample.text.strip() else "no action line in the answer"
             )
-            return self._result(Status.UNSOLVED_INCOMPLETE, None, start, stats, details, budget)
+            return self._result(run, Status.UNSOLVED_INCOMPLETE, None, details)
         plan = Plan(steps)
         report = validate(task, plan)
         details["validation"] = report.to_record()
         if report.valid:
-            return self._result(Status.SOLVED_SATISFICING, plan, start, stats, details, budget)
+            return self._result(run, Status.SOLVED_SATISFICING, plan, details)
         details["first_invalid_step"] = report.failure.index if report.failure is not None else None
         details["failure_reason"] = report.describe()
-        return self._result(Status.UNSOLVED_INCOMPLETE, None, start, stats, details, budget)
+        return self._result(run, Status.UNSOLVED_INCOMPLETE, None, details)
 
     def _result(
-        self,
-        status: Status,
-        plan: Plan | None,
-        start: float,
-        stats: dict[str, float],
-        details: dict[str, Any],
-        budget: Budget,
+        self, run: _Solve, status: Status, plan: Plan | None, details: dict[str, Any]
     ) -> PlanResult:
-        wall = time.perf_counter() - start
-        details["over_budget"] = budget.time_s is not None and wall > budget.time_s
+        """Build the result; its model usage is what the ledger booked during this solve."""
+        wall = time.perf_counter() - run.start
+        details["over_budget"] = run.budget.time_s is not None and wall > run.budget.time_s
+        usage = run.mark.usage(self._ledger)
+        stats: dict[str, int | float] = {
+            # Calls made, answered or not: a prompt that overflowed the context was sent too.
+            "llm_calls": usage.calls + usage.errors,
+            "prompt_tokens": usage.prompt_tokens,
+            "completion_tokens": usage.completion_tokens,
+            "llm_time_s": usage.wall_time_s,
+        }
+        reason = details.get("failure_reason")
         return PlanResult(
             status=status,
             plan=plan,
@@ -329,6 +330,17 @@ class CoTPlanner:
             stats=stats,
             planner="cot",
             config=f"examples={len(details.get('examples_used', []))},constrain={self._constrain}",
-            message=str(details.get("failure_reason", "")),
+            message=str(reason or ""),
             details=details,
+            failure_reason=None if plan is not None else str(reason or status.value),
+            usage=usage,
         )
+
+
+@dataclass(frozen=True, slots=True)
+class _Solve:
+    """What one ``solve`` call knows from its start: the clock, the ledger mark, the budget."""
+
+    start: float
+    mark: UsageMark
+    budget: Budget

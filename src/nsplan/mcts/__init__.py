@@ -6,12 +6,13 @@
 
     planner = MCTSPlanner(model, examples=[PlanExample(state, goal, plan)], ns=5)
     result = planner.solve(subtask, Budget(time_s=60))
-    result.details["pure_success"], result.stats["fallback_used"]
+    result.by_model, result.fallback, result.usage
 
 The parts are separate so each can be tested and timed alone: ``examples`` (in-context
 sub-problems), ``sampling`` (prompt, plans and action weights), ``tree`` (the
 precondition-checked state tree), ``search`` (MCTS on the fixed tree), ``render``
-(DOT/SVG/PNG pictures) and ``planner`` (the Planner).
+(DOT/SVG/PNG pictures), ``rounds`` (the sample-build-search rounds) and ``planner`` (the
+Planner).
 """
 
 from nsplan.mcts.examples import planning_examples

@@ -5,8 +5,10 @@ and runs the paper's method: sample ``ns`` plans with the model, coalesce them i
 precondition-checked state tree, search the tree with MCTS. When the tree holds no goal it
 re-samples (``resample_rounds`` more rounds, optionally telling the model which of its actions
 were inapplicable), and then fails or hands the sub-problem to ``fallback`` (e.g. Fast
-Downward). The result always says which: ``details["pure_success"]`` is True only when MCTS on
-the sampled tree found the plan, and ``stats["fallback_used"]`` is 1 when the fallback did.
+Downward). The result always says which: ``PlanResult.by_model`` is True only when MCTS on
+the sampled tree found the plan, and ``PlanResult.fallback`` (also ``stats["fallback_used"]``)
+says when the fallback was asked. ``PlanResult.usage`` is what the usage ledger booked during
+the call (the method's ledger, or the planner's own when none is given).
 
 Every returned plan is re-validated against the task (``nsplan.model.validate``) before it is
 reported as solved, so a bug in the tree can never turn into a reported success.
@@ -27,36 +29,28 @@ as such wherever they are used (method parameters, record labels).
 
 from __future__ import annotations
 
-import hashlib
 import math
-import random
 import re
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from nsplan.errors import ConfigError, LLMError
+from nsplan.errors import ConfigError
 from nsplan.grammars import plan_grammar
-from nsplan.llm import Deadline, Fallback, LanguageModel, LLMRequest, UsageLedger
+from nsplan.llm import LanguageModel, UsageLedger
 from nsplan.mcts.render import write_tree
-from nsplan.mcts.sampling import (
-    PROMPT_VERSION,
-    PlanExample,
-    SampledPlan,
-    adapter_prompt,
-    parse_samples,
-    plan_prompt,
-)
-from nsplan.mcts.search import SearchOutcome, SearchResult, mcts_search
-from nsplan.mcts.tree import DropReason, StateTree, build_tree
-from nsplan.model import Plan, PlanStep, Task, atom_str, validate
-from nsplan.planners import Budget, Planner, PlanResult, Status
+from nsplan.mcts.rounds import RoundsConfig, RoundsOutcome, run_rounds, task_digest
+from nsplan.mcts.sampling import PROMPT_VERSION, PlanExample, adapter_prompt
+from nsplan.mcts.search import SearchOutcome
+from nsplan.model import Plan, PlanStep, Task, validate
+from nsplan.planners.base import Budget, Planner, PlanResult, Status, UsageMark
 
 __all__ = [
     "CONSTRAIN_MODES",
     "DEFAULT_TEMPERATURE",
+    "FALLBACK",
     "MODEL_SHARE",
     "SAMPLING_STAGE",
     "MCTSPlanner",
@@ -75,7 +69,8 @@ CONSTRAIN_MODES = ("grammar", "grammar-first", "none")
 MODEL_SHARE = 0.5
 #: The ledger stage plan-sampling calls are booked to.
 SAMPLING_STAGE = "mcts-sampling"
-_FEEDBACK_LINES = 8
+#: ``PlanResult.fallback`` of a result the fallback planner was asked for.
+FALLBACK = "symbolic"
 _STAT_KEYS = (
     "samples",
     "tree_nodes",
@@ -91,27 +86,6 @@ _STAT_KEYS = (
     "checked_actions",
     "fallback_used",
 )
-
-
-def _task_digest(task: Task) -> str:
-    text = "\n".join(sorted(atom_str(a) for a in task.init)) + "\n--\n"
-    text += "\n".join(str(lit) for lit in task.goal)
-    return hashlib.sha256(text.encode()).hexdigest()[:10]
-
-
-def _feedback(tree: StateTree) -> tuple[str, ...]:
-    """Describe the model's dropped actions of a round, for the next round's prompt."""
-    lines: list[str] = []
-    for d in tree.dropped:
-        if d.reason is DropReason.INAPPLICABLE:
-            line = f"{d.text} was not applicable ({d.message})"
-        elif d.reason in (DropReason.UNKNOWN_ACTION, DropReason.BAD_STEP):
-            line = f"{d.text} is not a valid action here"
-        else:
-            continue
-        if line not in lines:
-            lines.append(line)
-    return tuple(lines[:_FEEDBACK_LINES])
 
 
 class MCTSPlanner:
@@ -163,18 +137,24 @@ class MCTSPlanner:
             max_tokens = 256 if self._prompt == PROMPT_VERSION else 512
         if max_tokens < 1 or max_lines < 1:
             raise ConfigError("max_tokens and max_lines must be at least 1")
-        self._model: LanguageModel = ledger.meter(model, SAMPLING_STAGE) if ledger else model
-        self._examples = tuple(examples)
-        self._ns = ns
-        self._iterations = iterations
-        self._temperature = temperature
+        # Usage is read from one ledger: the method's, or this planner's own.
+        self._ledger = ledger if ledger is not None else UsageLedger()
+        self._model: LanguageModel = self._ledger.meter(model, SAMPLING_STAGE)
+        self._rounds_config = RoundsConfig(
+            examples=tuple(examples),
+            ns=ns,
+            iterations=iterations,
+            temperature=temperature,
+            seed=seed,
+            max_tokens=max_tokens,
+            prompt=self._prompt,
+            resample_rounds=resample_rounds,
+            tell_inapplicable=tell_inapplicable,
+            constrain=constrain,
+        )
         self._constrain = constrain
-        self._rounds = resample_rounds
-        self._tell = tell_inapplicable
         self._fallback = fallback
-        self._seed = seed
         self._tree_dir = tree_dir
-        self._max_tokens = max_tokens
         self._max_lines = max_lines
         self._clock = clock
 
@@ -184,186 +164,130 @@ class MCTSPlanner:
         return "mcts"
 
     def _config(self) -> str:
+        c = self._rounds_config
         return (
-            f"ns={self._ns} iterations={self._iterations} T={self._temperature} "
-            f"constrain={self._constrain} rounds=1+{self._rounds}"
+            f"ns={c.ns} iterations={c.iterations} T={c.temperature} "
+            f"constrain={c.constrain} rounds=1+{c.resample_rounds}"
         )
 
     def solve(self, task: Task, budget: Budget) -> PlanResult:
         """Plan the sub-problem ``task`` within ``budget`` (see the module docstring)."""
         start = self._clock()
-        deadline = None if budget.time_s is None else start + budget.time_s
-        # The model stages stop here; with model_share < 1 the rest is the fallback's.
-        model_deadline = (
-            None if budget.time_s is None else start + budget.time_s * self._model_share
+        run = _Solve(
+            task,
+            budget,
+            start,
+            UsageMark.of(self._ledger),
+            None if budget.time_s is None else start + budget.time_s,
+            # The model stages stop here; with model_share < 1 the rest is the fallback's.
+            None if budget.time_s is None else start + budget.time_s * self._model_share,
         )
-        split = {
-            "time_s": budget.time_s,
-            "model_share": self._model_share,
-            "model_s": None if budget.time_s is None else budget.time_s * self._model_share,
-        }
+        empty: dict[str, Any] = {"tree": {}, "rounds": [], "fallback": None}
+        empty |= {"constrain": self._constrain, "weights": None}
         if task.is_goal(task.init):
-            zero: dict[str, int | float] = dict.fromkeys(_STAT_KEYS, 0)
-            holds: dict[str, Any] = {
-                "tree": {},
-                "rounds": [],
-                "fallback": None,
-                "pure_success": True,
-                "constrain": self._constrain,
-                "weights": None,
-                "tree_dot": None,
-            }
-            return self._result(
-                task,
-                start,
-                Status.SOLVED_OPTIMAL,
-                Plan(),
-                zero,
-                holds,
-                "the subgoal holds already",
-                by_model=True,
-            )
+            holds = empty | {"tree_dot": None}
+            msg = "the subgoal holds already"
+            return self._result(run, Status.SOLVED_OPTIMAL, Plan(), {}, holds, msg, by_model=True)
         if not task.ground_all():  # nothing is reachable even in the delete relaxation
-            zero = dict.fromkeys(_STAT_KEYS, 0)
-            none: dict[str, Any] = {"tree": {}, "rounds": [], "fallback": None}
-            none |= {"pure_success": False, "constrain": self._constrain, "weights": None}
             msg = "no action applies in the initial state and the subgoal does not hold"
-            return self._result(task, start, Status.UNSOLVABLE, None, zero, none, msg)
-        grammar = None
-        if self._constrain in ("grammar", "grammar-first"):
-            first = self._constrain == "grammar-first" and any(
-                a.applicable(task.init) for a in task.ground_all()
-            )
-            grammar = plan_grammar(
-                task, ground=True, max_lines=self._max_lines, first_applicable=first
-            )
-        rng = random.Random(f"nsplan-mcts:{self._seed}:{_task_digest(task)}")
-        plans: list[SampledPlan] = []
-        rounds: list[dict[str, Any]] = []
-        feedback: tuple[str, ...] = ()
-        usage = {"llm_calls": 0, "prompt_tokens": 0, "completion_tokens": 0, "llm_time_s": 0.0}
-        constrain_used = self._constrain
-        weights = "logprob"
-        tree: StateTree | None = None
-        search: SearchResult | None = None
-        iterations = 0
-        error = ""
-        for rnd in range(self._rounds + 1):
-            now = self._clock()
-            if model_deadline is not None and now >= model_deadline:
-                break
-            request = LLMRequest(
-                messages=plan_prompt(
-                    task,
-                    self._examples,
-                    feedback=feedback if self._tell else (),
-                    version=self._prompt,
-                ),
-                n=self._ns,
-                temperature=self._temperature,
-                seed=self._seed + rnd,
-                max_tokens=self._max_tokens,
-                grammar=grammar,
-                deadline=None
-                if model_deadline is None
-                else Deadline.after(max(model_deadline - now, 1e-3)),
-            )
-            try:
-                completion = self._model.complete(request)
-            except LLMError as exc:
-                error = f"plan sampling failed: {exc}"
-                break
-            usage["llm_calls"] += 1
-            usage["prompt_tokens"] += completion.usage.prompt_tokens
-            usage["completion_tokens"] += completion.usage.completion_tokens
-            usage["llm_time_s"] += completion.usage.wall_time_s
-            if grammar is not None and Fallback.NO_GRAMMAR in completion.fallbacks:
-                constrain_used = "grammar-dropped"
-            new, kind = parse_samples(task, completion)
-            if kind == "frequency":
-                weights = "frequency"
-            plans.extend(replace(p, index=rnd * self._ns + p.index) for p in new)
-            tree = build_tree(task, plans)
-            left = None if model_deadline is None else max(model_deadline - self._clock(), 1e-3)
-            search = mcts_search(tree, rng, iterations=self._iterations, time_limit_s=left)
-            iterations += search.iterations
-            rounds.append(
-                {
-                    "round": rnd,
-                    "samples": len(new),
-                    "texts": [p.text for p in new],
-                    "tree_nodes": len(tree.nodes),
-                    "tree_edges": len(tree.edges),
-                    "outcome": search.outcome.value,
-                    "iterations": search.iterations,
-                }
-            )
-            if search.found:
-                break
-            feedback = _feedback(tree)
-        stats: dict[str, int | float] = dict(usage)
-        stats.update(
-            samples=len(plans),
-            tree_nodes=len(tree.nodes) if tree else 0,
-            tree_edges=len(tree.edges) if tree else 0,
-            dropped_actions=len(tree.dropped) if tree else 0,
-            mcts_iterations=iterations,
-            resample_rounds=max(len(rounds) - 1, 0),
-            applicable_share=tree.applicable_share if tree else 0.0,
-            checked_actions=tree.checked if tree else 0,
-            fallback_used=0,
+            return self._result(run, Status.UNSOLVABLE, None, {}, empty, msg)
+        outcome = run_rounds(
+            self._model,
+            task,
+            self._rounds_config,
+            grammar=self._grammar(task),
+            model_deadline=run.model_deadline,
+            clock=self._clock,
         )
+        stats = outcome.stats()
+        details = self._details(run, outcome)
+        if outcome.tree is not None and self._tree_dir is not None:
+            details |= self._write_tree(task, outcome, self._tree_dir)
+        if outcome.found:
+            return self._found(run, outcome, stats, details)
+        return self._not_found(run, outcome, stats, details)
+
+    def _grammar(self, task: Task) -> str | None:
+        """Return the plan grammar the requests carry, or None without one."""
+        if self._constrain not in ("grammar", "grammar-first"):
+            return None
+        first = self._constrain == "grammar-first" and any(
+            a.applicable(task.init) for a in task.ground_all()
+        )
+        return plan_grammar(task, ground=True, max_lines=self._max_lines, first_applicable=first)
+
+    def _details(self, run: _Solve, outcome: RoundsOutcome) -> dict[str, Any]:
+        time_s = run.budget.time_s
         details: dict[str, Any] = {
-            "tree": self._tree_summary(tree, search),
-            "rounds": rounds,
+            "tree": outcome.tree_summary(),
+            "rounds": outcome.rounds,
             "fallback": None,
-            "pure_success": False,
-            "constrain": constrain_used,
-            "weights": weights,
+            "constrain": outcome.constrain,
+            "weights": outcome.weights,
             "prompt": self._prompt,
             "tree_dot": None,
-            "budget": split | {"model_used_s": self._clock() - start},
+            "budget": {
+                "time_s": time_s,
+                "model_share": self._model_share,
+                "model_s": None if time_s is None else time_s * self._model_share,
+                "model_used_s": self._clock() - run.start,
+            },
         }
-        if error:
-            details["error"] = error
-        if tree is not None and self._tree_dir is not None:
-            written = write_tree(
-                self._tree_dir,
-                f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', task.name)}-{_task_digest(task)}",
-                tree,
-                search,
-                title=f"{task.name}: {' '.join(str(g) for g in task.goal)}",
-            )
-            details["tree_dot"] = str(written[0])
-            details["tree_images"] = [str(p) for p in written[1:]]
-        if tree is not None and search is not None and search.found:
-            plan = Plan(tuple(PlanStep(a.name, a.args) for a in tree.actions_to(search.path[-1])))
-            report = validate(task, plan)
-            if not report.valid:  # cannot happen unless the tree is wrong: never report it
-                msg = f"internal error: the MCTS path does not validate: {report.describe()}"
-                return self._result(task, start, Status.ERROR, None, stats, details, msg)
-            details["pure_success"] = True
-            return self._result(
-                task,
-                start,
-                Status.SOLVED_SATISFICING,
-                plan,
-                stats,
-                details,
-                "MCTS found a plan",
-                by_model=True,
-            )
-        why = error or (
-            f"no plan in the sampled tree after {len(rounds)} round(s)"
+        if outcome.error:
+            details["error"] = outcome.error
+        return details
+
+    def _write_tree(self, task: Task, outcome: RoundsOutcome, tree_dir: Path) -> dict[str, Any]:
+        """Write the last tree's pictures; return the details keys that name them."""
+        assert outcome.tree is not None  # noqa: S101 - checked by the caller
+        written = write_tree(
+            tree_dir,
+            f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', task.name)}-{task_digest(task)}",
+            outcome.tree,
+            outcome.search,
+            title=f"{task.name}: {' '.join(str(g) for g in task.goal)}",
+        )
+        return {"tree_dot": str(written[0]), "tree_images": [str(p) for p in written[1:]]}
+
+    def _found(
+        self,
+        run: _Solve,
+        outcome: RoundsOutcome,
+        stats: dict[str, int | float],
+        details: dict[str, Any],
+    ) -> PlanResult:
+        """Report the plan MCTS found on the tree, once it validates."""
+        assert outcome.tree is not None and outcome.search is not None  # noqa: S101
+        path = outcome.tree.actions_to(outcome.search.path[-1])
+        plan = Plan(tuple(PlanStep(a.name, a.args) for a in path))
+        report = validate(run.task, plan)
+        if not report.valid:  # cannot happen unless the tree is wrong: never report it
+            msg = f"internal error: the MCTS path does not validate: {report.describe()}"
+            return self._result(run, Status.ERROR, None, stats, details, msg)
+        status = Status.SOLVED_SATISFICING
+        msg = "MCTS found a plan"
+        return self._result(run, status, plan, stats, details, msg, by_model=True)
+
+    def _not_found(
+        self,
+        run: _Solve,
+        outcome: RoundsOutcome,
+        stats: dict[str, int | float],
+        details: dict[str, Any],
+    ) -> PlanResult:
+        """Fall back, or say why the tree held no plan and how the rounds ended."""
+        search = outcome.search
+        why = outcome.error or (
+            f"no plan in the sampled tree after {len(outcome.rounds)} round(s)"
             + (f" ({search.outcome.value})" if search else "")
         )
         now = self._clock()
-        timed_out = deadline is not None and now >= deadline
-        model_out = model_deadline is not None and now >= model_deadline
-        if model_out and not rounds and not error:
+        timed_out = run.deadline is not None and now >= run.deadline
+        model_out = run.model_deadline is not None and now >= run.model_deadline
+        if model_out and not outcome.rounds and not outcome.error:
             why = "the model's time share ran out before a plan was sampled"
         if self._fallback is not None and not timed_out:
-            return self._fall_back(task, budget, start, deadline, stats, details, why)
+            return self._fall_back(run, stats, details, why)
         status = (
             Status.TIMEOUT
             if timed_out
@@ -371,50 +295,41 @@ class MCTSPlanner:
             or (search is not None and search.outcome is SearchOutcome.TIMEOUT)
             else Status.UNSOLVED_INCOMPLETE
         )
-        if error and not timed_out:
+        if outcome.error and not timed_out:
             status = Status.ERROR
-        return self._result(task, start, status, None, stats, details, why)
+        return self._result(run, status, None, stats, details, why)
 
     def _fall_back(
         self,
-        task: Task,
-        budget: Budget,
-        start: float,
-        deadline: float | None,
+        run: _Solve,
         stats: dict[str, int | float],
         details: dict[str, Any],
         why: str,
     ) -> PlanResult:
         assert self._fallback is not None  # noqa: S101 - checked by the caller
-        left = None if deadline is None else max(deadline - self._clock(), 1e-3)
-        result = self._fallback.solve(task, Budget(time_s=left, memory_mb=budget.memory_mb))
-        details["fallback"] = "symbolic"
+        left = None if run.deadline is None else max(run.deadline - self._clock(), 1e-3)
+        budget = Budget(time_s=left, memory_mb=run.budget.memory_mb)
+        result = self._fallback.solve(run.task, budget)
+        details["fallback"] = FALLBACK
         details["fallback_planner"] = self._fallback.name
         details["fallback_status"] = result.status.value
         stats["fallback_used"] = 1
+        name = self._fallback.name
         if result.solved and result.plan is not None:
-            report = validate(task, result.plan)
+            report = validate(run.task, result.plan)
             if report.valid:
-                msg = f"{why}; the fallback planner {self._fallback.name} solved it"
-                return self._result(task, start, result.status, result.plan, stats, details, msg)
+                msg = f"{why}; the fallback planner {name} solved it"
+                return self._result(
+                    run, result.status, result.plan, stats, details, msg, fallback=True
+                )
             why = f"{why}; the fallback's plan does not validate: {report.describe()}"
-            return self._result(task, start, Status.ERROR, None, stats, details, why)
-        msg = f"{why}; the fallback planner {self._fallback.name}: {result.status.value}"
-        return self._result(task, start, result.status, None, stats, details, msg)
-
-    def _tree_summary(self, tree: StateTree | None, search: SearchResult | None) -> dict[str, Any]:
-        if tree is None:
-            return {}
-        summary = tree.summary()
-        summary["solution_depth"] = len(search.path) - 1 if search and search.found else None
-        summary["search_outcome"] = search.outcome.value if search else None
-        summary["dropped_list"] = tree.to_record()["dropped_list"][:20]
-        return summary
+            return self._result(run, Status.ERROR, None, stats, details, why, fallback=True)
+        msg = f"{why}; the fallback planner {name}: {result.status.value}"
+        return self._result(run, result.status, None, stats, details, msg, fallback=True)
 
     def _result(
         self,
-        task: Task,
-        start: float,
+        run: _Solve,
         status: Status,
         plan: Plan | None,
         stats: dict[str, int | float],
@@ -422,17 +337,42 @@ class MCTSPlanner:
         message: str,
         *,
         by_model: bool = False,
+        fallback: bool = False,
     ) -> PlanResult:
+        """Build the result; its model usage is what the ledger booked during this solve."""
+        usage = run.mark.usage(self._ledger)
+        counted: dict[str, int | float] = dict.fromkeys(_STAT_KEYS, 0)
+        counted |= stats
+        counted |= {
+            "llm_calls": usage.calls,
+            "prompt_tokens": usage.prompt_tokens,
+            "completion_tokens": usage.completion_tokens,
+            "llm_time_s": usage.wall_time_s,
+        }
         return PlanResult(
             by_model=by_model,
             status=status,
             plan=plan,
-            cost=float(validate(task, plan).cost) if plan is not None else None,
-            wall_time_s=self._clock() - start,
+            cost=float(validate(run.task, plan).cost) if plan is not None else None,
+            wall_time_s=self._clock() - run.start,
             planner_time_s=None,
-            stats=stats,
+            stats=counted,
             planner=self.name,
             config=self._config(),
             message=message,
             details=details,
+            fallback=FALLBACK if fallback else None,
+            usage=usage,
         )
+
+
+@dataclass(frozen=True, slots=True)
+class _Solve:
+    """What one ``solve`` call knows from its start: the task, the budget and the clocks."""
+
+    task: Task
+    budget: Budget
+    start: float
+    mark: UsageMark
+    deadline: float | None
+    model_deadline: float | None

@@ -8,7 +8,16 @@ through an explicit registry, plus the sub-problem solver the subgoal planner ca
     if result.solved: ...
 """
 
-from nsplan.planners.base import Budget, Planner, PlanResult, Status
+from nsplan.planners.base import (
+    Budget,
+    ModelUsage,
+    Planner,
+    PlanResult,
+    SolvedBy,
+    Status,
+    UsageMark,
+    UsageSource,
+)
 from nsplan.planners.fast_downward import CONFIGS as FD_CONFIGS
 from nsplan.planners.fast_downward import FastDownward
 from nsplan.planners.locate import locate_fast_downward
@@ -24,9 +33,13 @@ __all__ = [
     "FFHeuristic",
     "FastDownward",
     "GreedyBestFirstSearch",
+    "ModelUsage",
     "PlanResult",
     "Planner",
+    "SolvedBy",
     "Status",
+    "UsageMark",
+    "UsageSource",
     "locate_fast_downward",
     "make_planner",
     "make_subtask",
