@@ -123,7 +123,7 @@ def test_identity_is_path_independent(tmp_path: Path) -> None:
     copy.write_bytes(find_embedded_model().read_bytes())
     assert make_model(f"gguf:{copy}").identity == original.identity
     # With the shipped adapter named explicitly, gguf: is the same model as embedded.
-    from nsplan.policy.adapter import shipped_adapter_dir
+    from nsplan.llm.adapter import shipped_adapter_dir
 
     tuned = make_model(f"gguf:{copy}?adapter={shipped_adapter_dir()}")
     assert tuned.identity == make_model("embedded").identity != original.identity

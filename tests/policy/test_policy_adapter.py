@@ -1,44 +1,35 @@
-"""The shipped LoRA policy: it loads, changes the model, is in every key and record, and helps."""
+"""The shipped LoRA policy: it is in every record, gets its prompt, changes the model, and helps.
+
+Reading the adapter (its manifest, identity and plan prompt) is tested in tests/llm.
+"""
 
 from __future__ import annotations
-
-import shutil
-from pathlib import Path
 
 import pytest
 
 from nsplan.bench.config import BenchConfig, parse_methods
-from nsplan.errors import LLMConfigError
-from nsplan.llm import ChatMessage, LLMRequest, ModelIdentity, make_model, request_key
+from nsplan.llm import (
+    LLMRequest,
+    ModelIdentity,
+    load_adapter,
+    make_model,
+    shipped_adapter_dir,
+)
 from nsplan.llm.spec import adapter_identity
 from nsplan.mcts import MCTSPlanner
 from nsplan.model import content_hash, problem_hash
 from nsplan.planners import Budget
-from nsplan.policy.adapter import load_adapter, shipped_adapter_dir
 from nsplan.policy.data import POLICY_PROMPT, load_generated, subproblems
 from nsplan.policy.heldout import shipped_training_hashes, shipped_training_subproblem_hashes
 
 _EMBEDDED = [pytest.mark.embedded, pytest.mark.slow]
 
 
-def test_shipped_adapter_matches_its_manifest() -> None:
+def test_the_shipped_adapter_was_trained_on_the_policy_prompt() -> None:
+    """The trainer's prompt name is the one the shipped manifest gives the model layer."""
     info = load_adapter(shipped_adapter_dir())
     assert info.prompt == POLICY_PROMPT
-    assert info.path.stat().st_size < 12_000_000  # a few MB, committed
-    assert info.identity.startswith(info.name + "@") and info.sha256.startswith(
-        info.identity.split("@")[1]
-    )
-
-
-def test_adapter_is_part_of_identity_and_cache_key() -> None:
-    tuned, base = make_model("embedded"), make_model("embedded?adapter=none")
-    tuned_fp, base_fp = dict(tuned.identity.fingerprint), dict(base.identity.fingerprint)
-    assert tuned_fp["adapter"] == load_adapter(shipped_adapter_dir()).identity
-    assert tuned_fp["adapter_prompt"] == POLICY_PROMPT and "adapter" not in base_fp
-    request = LLMRequest(messages=(ChatMessage("user", "hi"),), max_tokens=4)
-    assert request_key(tuned.identity, request) != request_key(base.identity, request)
-    half = make_model("embedded?adapter_scale=0.5")
-    assert request_key(half.identity, request) != request_key(tuned.identity, request)
+    assert make_model("embedded").identity.plan_prompt == POLICY_PROMPT
 
 
 def test_bench_records_name_the_adapter() -> None:
@@ -53,20 +44,8 @@ def test_bench_records_name_the_adapter() -> None:
     assert adapter_identity("openai:gpt-4o") is None
 
 
-def test_bad_adapters_are_named(tmp_path: Path) -> None:
-    with pytest.raises(LLMConfigError, match="no adapter folder"):
-        make_model(f"embedded?adapter={tmp_path / 'missing'}")
-    copy = tmp_path / "copy"
-    shutil.copytree(shipped_adapter_dir(), copy)
-    data = bytearray((copy / "adapter.gguf").read_bytes())
-    data[-1] ^= 0xFF
-    (copy / "adapter.gguf").write_bytes(bytes(data))
-    with pytest.raises(LLMConfigError, match="does not match its manifest"):
-        make_model(f"embedded?adapter={copy}")
-
-
 class _PolicyIdentity:
-    """A scripted model whose identity names the policy prompt (stage logic only)."""
+    """A scripted model whose identity says it wants the policy prompt (stage logic only)."""
 
     def __init__(self, inner: object, prompt: str) -> None:
         self._inner = inner
@@ -74,7 +53,7 @@ class _PolicyIdentity:
 
     @property
     def identity(self) -> ModelIdentity:
-        return ModelIdentity("scripted", "scripted", (("adapter_prompt", self._prompt),))
+        return ModelIdentity("scripted", "scripted", plan_prompt=self._prompt)
 
     def __getattr__(self, name: str) -> object:
         return getattr(self._inner, name)

@@ -19,6 +19,7 @@ Backends load lazily: nothing is loaded or contacted until the first ``complete`
 """
 
 from nsplan.llm.accounting import MeteredModel, StageUsage, UsageLedger
+from nsplan.llm.adapter import SHIPPED_ADAPTER, AdapterInfo, load_adapter, shipped_adapter_dir
 from nsplan.llm.backend import LanguageModel
 from nsplan.llm.cache import CachedModel, CacheMode
 from nsplan.llm.cache_keys import request_key, sample_key
@@ -62,6 +63,8 @@ __all__ = [
     "BACKENDS",
     "DEFAULT_SPEC",
     "ENV_LLM",
+    "SHIPPED_ADAPTER",
+    "AdapterInfo",
     "CacheMode",
     "CacheStats",
     "CachedModel",
@@ -90,11 +93,13 @@ __all__ = [
     "default_spec",
     "frequency_logweights",
     "line_logprobs",
+    "load_adapter",
     "make_model",
     "parse_spec",
     "request_key",
     "sample_key",
     "sample_seed",
+    "shipped_adapter_dir",
     "span_logprob",
     "span_tokens",
 ]

@@ -130,9 +130,11 @@ class EmbeddedConfig:
     #: A GGUF LoRA adapter applied to every request, e.g. the shipped planning policy.
     lora: Path | None = None
     lora_scale: float = 1.0
-    #: What identifies the adapter (``name@sha256``) and the plan prompt it was trained on.
+    #: What identifies the adapter (``name@sha256``).
     lora_identity: str = ""
-    lora_prompt: str = ""
+    #: The plan prompt this model wants (the one its adapter was trained on), or None: the
+    #: model's identity carries it to the planners, which choose their prompt by it.
+    plan_prompt: str | None = None
 
     def __post_init__(self) -> None:
         if self.n_ctx < 256:  # llama.cpp rounds smaller contexts up to 256 anyway
@@ -199,12 +201,18 @@ class EmbeddedModel:
             _check_gguf(config.lora, "LoRA adapter file")
             lora_id = config.lora_identity or f"{config.lora.name}:{_fingerprint(config.lora)}"
             fingerprint += (("adapter", lora_id), ("adapter_scale", f"{config.lora_scale:g}"))
-            if config.lora_prompt:
-                fingerprint += (("adapter_prompt", config.lora_prompt),)
+            if config.plan_prompt:
+                # Nothing reads this entry (``ModelIdentity.plan_prompt`` says which prompt
+                # the model wants); it stays so that the keys of caches recorded with an
+                # adapter before that field existed still answer.
+                fingerprint += (("adapter_prompt", config.plan_prompt),)
         self._config = config
         self._clock = clock
         self._identity = ModelIdentity(
-            backend="llama.cpp", model=config.path.name, fingerprint=fingerprint
+            backend="llama.cpp",
+            model=config.path.name,
+            fingerprint=fingerprint,
+            plan_prompt=config.plan_prompt,
         )
         self._server: Any = None
         # llama.cpp's HTTP server always listens; a per-process key keeps other local

@@ -21,9 +21,9 @@ request to test n and log-probabilities; off because it is billed); ``grammar=ll
 ``embedded`` and ``gguf:`` take ``threads=N`` or ``threads=auto`` (the default: one thread on
 two cores or fewer, else the idle cores by the load average; see ``nsplan.llm.embedded``).
 ``embedded`` loads the shipped planning policy, a LoRA adapter trained by ``nsplan policy
-train`` (``nsplan.policy``); ``adapter=none`` runs the base model, ``adapter=DIR`` another
-adapter folder, ``adapter=FILE.gguf`` any GGUF LoRA file (``gguf:`` takes ``adapter`` too, off
-by default), ``adapter_scale`` scales it (default 1).
+train`` and read by ``nsplan.llm.adapter``; ``adapter=none`` runs the base model,
+``adapter=DIR`` another adapter folder, ``adapter=FILE.gguf`` any GGUF LoRA file (``gguf:``
+takes ``adapter`` too, off by default), ``adapter_scale`` scales it (default 1).
 
 The default spec comes from the environment variable ``NSPLAN_LLM``, else ``embedded``.
 """
@@ -40,6 +40,7 @@ from nsplan.errors import LLMConfigError
 from nsplan.llm.backend import LanguageModel
 
 if TYPE_CHECKING:
+    from nsplan.llm.adapter import AdapterInfo
     from nsplan.llm.embedded import EmbeddedConfig
 
 __all__ = [
@@ -211,24 +212,25 @@ def _threads(spec: LLMSpec) -> int:
 
 def _adapter(spec: LLMSpec, backend: str) -> dict[str, Any]:
     """Resolve the spec's ``adapter`` option into EmbeddedConfig's LoRA fields."""
-    adapter = spec.get("adapter") or ("default" if backend == "embedded" else "none")
-    if adapter == "none":
+    info = _adapter_info(spec, backend)
+    if info is None:
         return {}
-    from nsplan.policy.adapter import load_adapter, shipped_adapter_dir
-    from nsplan.policy.export import file_sha256
-
-    scale = spec.get_float("adapter_scale", 1.0)
-    folder = shipped_adapter_dir() if adapter == "default" else Path(adapter).expanduser()
-    if folder.suffix == ".gguf" and folder.is_file():  # a bare GGUF LoRA file, no manifest
-        identity = f"{folder.name}@{file_sha256(folder)[:16]}"
-        return {"lora": folder, "lora_scale": scale, "lora_identity": identity}
-    info = load_adapter(folder, scale)
     return {
         "lora": info.path,
         "lora_scale": info.scale,
         "lora_identity": info.identity,
-        "lora_prompt": info.prompt,
+        "plan_prompt": info.prompt,
     }
+
+
+def _adapter_info(spec: LLMSpec, backend: str) -> AdapterInfo | None:
+    """Read the adapter the spec loads (None: the base model); the scale only when one is."""
+    from nsplan.llm.adapter import resolve_adapter
+
+    option = spec.get("adapter") or ("default" if backend == "embedded" else "none")
+    if option == "none":
+        return None
+    return resolve_adapter(option, spec.get_float("adapter_scale", 1.0))
 
 
 def adapter_identity(text: str | None) -> str | None:
@@ -238,10 +240,8 @@ def adapter_identity(text: str | None) -> str | None:
     spec = parse_spec(text)
     if spec.backend not in ("embedded", "gguf"):
         return None
-    lora = _adapter(spec, spec.backend)
-    if not lora:
-        return None
-    return str(lora["lora_identity"])
+    info = _adapter_info(spec, spec.backend)
+    return None if info is None else info.identity
 
 
 def _make_embedded(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:

@@ -470,9 +470,13 @@ class ModelIdentity:
     backend: str
     model: str
     fingerprint: tuple[tuple[str, str], ...] = ()
+    #: The plan prompt the model wants (a tuned policy's, from its adapter's manifest), or
+    #: None: any prompt, with in-context examples. It says how to ask the model, not which
+    #: weights answer, so it is left out of equality and ``to_record`` (cache keys).
+    plan_prompt: str | None = field(default=None, compare=False)
 
     def to_record(self) -> dict[str, Any]:
-        """Return a JSON-able form."""
+        """Return a JSON-able form (the cache's part: ``plan_prompt`` is left out)."""
         return {"backend": self.backend, "model": self.model, "fingerprint": dict(self.fingerprint)}
 
 

@@ -173,12 +173,13 @@ def plan_prompt(
 
 
 def adapter_prompt(model: LanguageModel) -> str | None:
-    """Return the plan prompt a model's adapter was trained on, if its identity names one.
+    """Return the plan prompt a model wants (its adapter was trained on it), or None.
 
     A tuned policy (``nsplan.policy``) is sampled with the prompt it learned, and without the
-    in-context examples the base model needs.
+    in-context examples the base model needs; the model's configuration says which
+    (``ModelIdentity.plan_prompt``), and wrappers pass their model's identity on.
     """
-    return dict(model.identity.fingerprint).get("adapter_prompt")
+    return model.identity.plan_prompt
 
 
 def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None] | None:

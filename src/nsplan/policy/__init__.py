@@ -3,7 +3,8 @@
 ``data`` makes training examples from the generators (in the prompts the stages send),
 ``heldout`` names what they must leave out (the evaluation problems, by content hash),
 ``train`` fine-tunes the embedded SmolLM2 with LoRA on the CPU, ``export`` writes the adapter
-as a GGUF LoRA file for llama.cpp, and ``adapter`` finds the shipped adapter and its identity.
+as a GGUF LoRA file for llama.cpp, and ``adapter`` writes the adapter folder with its manifest.
+Reading adapters (the shipped one, an adapter's identity) is ``nsplan.llm.adapter``'s job.
 """
 
 from __future__ import annotations
@@ -11,13 +12,9 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-#: Public name -> defining module; imported on first use (PEP 562), so that loading the
-#: shipped adapter (``nsplan.policy.adapter``) does not import the data and training code.
+#: Public name -> defining module; imported on first use (PEP 562), so that importing one
+#: part (the held-out set, the exporter) does not import the data and training code.
 _WHERE = {
-    "SHIPPED_ADAPTER": "adapter",
-    "AdapterInfo": "adapter",
-    "load_adapter": "adapter",
-    "shipped_adapter_dir": "adapter",
     "POLICY_PROMPT": "data",
     "TRAIN_SEED_BASE": "data",
     "ProblemExamples": "data",

@@ -1,79 +1,21 @@
-"""The shipped adapter, an adapter's identity, and writing one from a training run.
+"""Write an adapter folder from a training run, in the format ``nsplan.llm.adapter`` reads.
 
 An adapter folder holds ``adapter.gguf`` (the GGUF LoRA file llama.cpp loads) and
 ``manifest.json``: the adapter's SHA-256, the plan prompt it was trained on, the base model
-it was trained for, the training configuration and the command that made it. The shipped
-adapter lives in the package (``nsplan/policy/adapters/<name>/``); ``--llm embedded`` loads
-it, ``--llm 'embedded?adapter=none'`` runs the base model, ``?adapter=DIR`` another one.
+it was trained for, the training configuration and the command that made it. Reading one
+(the shipped adapter, the manifest check) belongs to the language-model layer, which loads
+adapters at run time; this module only writes them, at training time.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from nsplan.errors import LLMConfigError
+from nsplan.llm.adapter import file_sha256
 
-__all__ = [
-    "SHIPPED_ADAPTER",
-    "AdapterInfo",
-    "load_adapter",
-    "shipped_adapter_dir",
-    "write_adapter",
-]
-
-#: The folder name of the adapter shipped in the package and loaded by default.
-SHIPPED_ADAPTER = "smollm2-plan-v1"
-
-
-@dataclass(frozen=True, slots=True)
-class AdapterInfo:
-    """An adapter file and what its manifest says about it."""
-
-    path: Path
-    name: str
-    sha256: str
-    prompt: str
-    scale: float = 1.0
-
-    @property
-    def identity(self) -> str:
-        """Return ``name@sha256[:16]``, what cache keys and records carry."""
-        return f"{self.name}@{self.sha256[:16]}"
-
-
-def shipped_adapter_dir() -> Path:
-    """Return the folder of the shipped adapter (package data)."""
-    return Path(str(resources.files("nsplan.policy").joinpath(f"adapters/{SHIPPED_ADAPTER}")))
-
-
-def load_adapter(folder: Path, scale: float = 1.0) -> AdapterInfo:
-    """Read an adapter folder's manifest; the file's hash must match it."""
-    from nsplan.policy.export import file_sha256
-
-    manifest = folder / "manifest.json"
-    gguf_file = folder / "adapter.gguf"
-    if not manifest.is_file() or not gguf_file.is_file():
-        raise LLMConfigError(
-            f"{folder} is no adapter folder (it needs adapter.gguf and manifest.json); "
-            "train one with `nsplan policy train`, or run the base model with "
-            "--llm 'embedded?adapter=none'"
-        )
-    try:
-        data = json.loads(manifest.read_text("utf-8"))
-        sha, prompt, name = str(data["sha256"]), str(data["prompt"]), str(data["name"])
-    except (OSError, ValueError, KeyError) as exc:
-        raise LLMConfigError(f"{manifest} is not a readable adapter manifest: {exc}") from exc
-    actual = file_sha256(gguf_file)
-    if actual != sha:
-        raise LLMConfigError(
-            f"{gguf_file} does not match its manifest (sha256 {actual[:12]}, manifest "
-            f"{sha[:12]}): re-export it with `nsplan policy export {folder}`"
-        )
-    return AdapterInfo(gguf_file, name, sha, prompt, scale)
+__all__ = ["write_adapter"]
 
 
 def _head_counts() -> tuple[int, int]:
@@ -98,7 +40,7 @@ def write_adapter(
 
     from nsplan.llm.embedded import find_embedded_model
     from nsplan.policy.data import POLICY_PROMPT
-    from nsplan.policy.export import export_gguf_lora, file_sha256
+    from nsplan.policy.export import export_gguf_lora
 
     state = load_file(str(out / "checkpoint" / "adapter_model.safetensors"))
     n_head, n_head_kv = _head_counts()

@@ -17,7 +17,6 @@ transformers + peft and through llama.cpp + this file agree.
 
 from __future__ import annotations
 
-import hashlib
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,7 +24,7 @@ from typing import Any
 
 from nsplan.errors import ConfigError
 
-__all__ = ["export_gguf_lora", "file_sha256"]
+__all__ = ["export_gguf_lora"]
 
 _GGUF_NAMES = {
     "self_attn.q_proj": "attn_q",
@@ -95,12 +94,3 @@ def export_gguf_lora(
     writer.close()
     tmp.replace(out)
     return out
-
-
-def file_sha256(path: Path) -> str:
-    """Return the SHA-256 of a file (the adapter's identity)."""
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
