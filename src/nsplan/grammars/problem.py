@@ -22,8 +22,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from nsplan.model.domain import Domain
-from nsplan.model.task import type_ancestors
+from nsplan.model.domain import Domain, type_ancestors
 
 __all__ = ["DomainSignature", "candidate_objects", "domain_signature", "problem_grammar"]
 
@@ -145,74 +144,11 @@ def problem_grammar(
     n_obj = max(len(objects), 4)
     cap = 3 * n_obj + 4
     max_goal = max_goal if max_goal is not None else min(2 * n_obj + 4, 120)
-    rules: dict[str, str] = {}
-    free = not objects
-    rules_head: list[str] = []
-
-    def names_of(typ: str) -> list[str]:
-        """Objects that may fill an argument of ``typ``: its (sub)types' and the unknown ones."""
-        sub = signature.subtypes(typ)
-        return [o for o, t in objects.items() if t is None or t in sub or not signature.typed] + [
-            c for c, t in signature.constants if t in sub
-        ]
-
-    def arg(types_: tuple[str, ...]) -> tuple[str, int] | None:
-        if free:
-            return "anyname", cap
-        key = "arg-" + "-or-".join(_rule(t) for t in types_)
-        names = sorted({n for t in types_ for n in names_of(t)})
-        if not names:
-            return None
-        rules[key] = " | ".join(_quote(n) for n in names)
-        return key, len(names)
-
-    init_parts: list[str] = []
-    atoms: list[str] = []
-    for pred, params in signature.predicates:
-        parts = [_quote(f"({pred}")]
-        count = 1
-        ok = True
-        for param_types in params:
-            a = arg(param_types)
-            if a is None:
-                ok = False
-                break
-            parts += ['" "', a[0]]
-            count *= a[1]
-        if not ok:
-            continue  # no candidate can fill an argument: the predicate cannot be written
-        parts.append('")"')
-        rname = f"atom-{_rule(pred)}"
-        rules[rname] = " ".join(parts)
-        atoms.append(rname)
-        init_parts.append(f"(ws {rname}){{0,{min(count, cap)}}}")
-    rules["atom"] = " | ".join(atoms) if atoms else '"(" anyname ")"'
-    rules["init"] = " ".join(init_parts) if init_parts else '""'
-
-    if signature.typed:
-        decls = []
-        for typ in sorted(t for t, _ in signature.types):
-            if free:
-                names_rule = "anyname"
-            else:
-                fits = [o for o, t in objects.items() if t is None or t == typ]
-                if not fits:
-                    continue
-                names_rule = f"name-{_rule(typ)}"
-                rules[names_rule] = " | ".join(_quote(o) for o in sorted(fits))
-            rname = f"decl-{_rule(typ)}"
-            rules[rname] = f'{names_rule} (" " {names_rule}){{0,{n_obj}}} " - {typ}"'
-            decls.append(f"(ws {rname})?")
-        rules["decls"] = " ".join(decls) if decls else '""'
-    else:
-        if free:
-            rules["decls"] = f'ws anyname (" " anyname){{0,{cap}}}'
-        else:
-            rules["objname"] = " | ".join(_quote(o) for o in sorted(objects))
-            rules["decls"] = f'ws objname (" " objname){{0,{n_obj}}}'
-
+    rules: dict[str, str] = {}  # in insertion order: the grammar text depends on it
+    _atom_rules(rules, signature, objects, cap)
+    _declaration_rules(rules, signature, objects, n_obj, cap)
     # llama.cpp ends a rule at a newline outside parentheses: the root is one line.
-    rules_head = [
+    head = [
         f'root ::= "(define (problem " pname ")" nl "  (:domain {signature.name})" nl '
         '"  (:objects" decls nl "  )" nl "  (:init" init nl "  )" nl '
         f'"  (:goal (and" (" " atom){{1,{max_goal}}} "))" nl ")"',
@@ -222,4 +158,90 @@ def problem_grammar(
         "anyname ::= [a-z] [a-z0-9_-]{0,20}",
     ]
     body = [f"{name} ::= {rhs}" for name, rhs in rules.items()]
-    return "\n".join(rules_head + body) + "\n"
+    return "\n".join(head + body) + "\n"
+
+
+def _fillers(signature: DomainSignature, objects: Mapping[str, str | None], typ: str) -> list[str]:
+    """Return the names that may fill an argument of ``typ``: its (sub)types' and the unknown."""
+    sub = signature.subtypes(typ)
+    return [o for o, t in objects.items() if t is None or t in sub or not signature.typed] + [
+        c for c, t in signature.constants if t in sub
+    ]
+
+
+def _arg_rule(
+    rules: dict[str, str],
+    signature: DomainSignature,
+    objects: Mapping[str, str | None],
+    types_: tuple[str, ...],
+    cap: int,
+) -> tuple[str, int] | None:
+    """Add the rule for an argument of ``types_``; return its name and how many names fit."""
+    if not objects:
+        return "anyname", cap
+    key = "arg-" + "-or-".join(_rule(t) for t in types_)
+    names = sorted({n for t in types_ for n in _fillers(signature, objects, t)})
+    if not names:
+        return None
+    rules[key] = " | ".join(_quote(n) for n in names)
+    return key, len(names)
+
+
+def _atom_rules(
+    rules: dict[str, str],
+    signature: DomainSignature,
+    objects: Mapping[str, str | None],
+    cap: int,
+) -> None:
+    """Add one rule per writable predicate, ``atom`` (any of them) and ``init`` (bounded)."""
+    init_parts: list[str] = []
+    atoms: list[str] = []
+    for pred, params in signature.predicates:
+        parts = [_quote(f"({pred}")]
+        count = 1
+        for param_types in params:
+            a = _arg_rule(rules, signature, objects, param_types, cap)
+            if a is None:
+                break  # no candidate can fill an argument: the predicate cannot be written
+            parts += ['" "', a[0]]
+            count *= a[1]
+        else:
+            parts.append('")"')
+            rname = f"atom-{_rule(pred)}"
+            rules[rname] = " ".join(parts)
+            atoms.append(rname)
+            init_parts.append(f"(ws {rname}){{0,{min(count, cap)}}}")
+    rules["atom"] = " | ".join(atoms) if atoms else '"(" anyname ")"'
+    rules["init"] = " ".join(init_parts) if init_parts else '""'
+
+
+def _declaration_rules(
+    rules: dict[str, str],
+    signature: DomainSignature,
+    objects: Mapping[str, str | None],
+    n_obj: int,
+    cap: int,
+) -> None:
+    """Add ``decls``: one ``NAMES - TYPE`` line per type, or one untyped line of names."""
+    free = not objects
+    if not signature.typed:
+        if free:
+            rules["decls"] = f'ws anyname (" " anyname){{0,{cap}}}'
+        else:
+            rules["objname"] = " | ".join(_quote(o) for o in sorted(objects))
+            rules["decls"] = f'ws objname (" " objname){{0,{n_obj}}}'
+        return
+    decls = []
+    for typ in sorted(t for t, _ in signature.types):
+        if free:
+            names_rule = "anyname"
+        else:
+            fits = [o for o, t in objects.items() if t is None or t == typ]
+            if not fits:
+                continue
+            names_rule = f"name-{_rule(typ)}"
+            rules[names_rule] = " | ".join(_quote(o) for o in sorted(fits))
+        rname = f"decl-{_rule(typ)}"
+        rules[rname] = f'{names_rule} (" " {names_rule}){{0,{n_obj}}} " - {typ}"'
+        decls.append(f"(ws {rname})?")
+    rules["decls"] = " ".join(decls) if decls else '""'
