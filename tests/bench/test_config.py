@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from nsplan.bench import BenchConfig, MethodSpec, parse_methods, parse_n_range
+from nsplan.bench import BenchConfig, parse_methods, parse_n_range
+from nsplan.pipeline.methods import resolve_method
 from nsplan.errors import ConfigError
 
 
@@ -24,8 +25,9 @@ def test_bad_n_ranges_are_config_errors(text: str) -> None:
 
 def test_method_labels_are_canonical() -> None:
     """Parameters are sorted, so one method has one label whatever the spelling."""
-    assert MethodSpec.parse("mcts: ns=3").label == "mcts:ns=3"
-    assert MethodSpec.parse("mcts:temperature=0.7,ns=3").label == "mcts:ns=3,temperature=0.7"
+    assert resolve_method("mcts: ns=3").label == "mcts:ns=3"
+    assert resolve_method("mcts:temperature=0.7,ns=3").label == "mcts:ns=3,temperature=0.7"
+    assert resolve_method("mcts:max_depth=1").label == "mcts:max-depth=1"
     specs = parse_methods("cot,fd,mcts:ns=3,mcts:ns=4,mcts:ns=5,iterations=50")
     assert [s.label for s in specs] == [
         "cot",
@@ -91,3 +93,63 @@ def test_bad_configurations_are_refused(kwargs: dict[str, object]) -> None:
     base.update(kwargs)
     with pytest.raises(ConfigError):
         BenchConfig.build(**base)  # type: ignore[arg-type]
+
+
+def test_a_work_item_carries_its_resolved_method_to_the_worker(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The method is resolved once, when the sweep is configured: the worker's copy comes
+    from the item's record, and no spec text is read again on the way."""
+    import nsplan.pipeline.methods as methods
+    from nsplan.bench import WorkItem
+
+    config = BenchConfig.build(
+        domains="gripper-new", ns="2", problems=1, methods="mcts:ns=3,fd:alias=lama-first"
+    )
+    items = config.items()
+
+    def no_second_parse(spec: str) -> None:
+        raise AssertionError(f"{spec!r} parsed again")
+
+    monkeypatch.setattr(methods, "parse_method_spec", no_second_parse)
+    again = [WorkItem.from_record(item.to_record()) for item in items]
+    assert again == list(items)
+    assert [i.method.params["ns"] for i in again if i.method.name == "mcts"] == [3]
+    assert again[0].method.uses_model and not again[1].method.uses_model
+
+
+def test_the_adapter_is_hashed_once_per_sweep(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The model spec and its adapter identity are resolved when the config is made;
+    listing the items, the record and the hash reuse them."""
+    import nsplan.llm.spec as spec
+
+    calls: list[str | None] = []
+    real = spec.adapter_identity
+
+    def counting(text: str | None) -> str | None:
+        calls.append(text)
+        return real(text)
+
+    monkeypatch.setattr(spec, "adapter_identity", counting)
+    config = BenchConfig.build(
+        domains="gripper-new", ns="2", problems=2, methods="mcts", llm="embedded"
+    )
+    config.items(), config.items(), config.to_record(), config.config_hash
+    assert calls == ["embedded"]
+    assert all(i.llm_adapter == config.llm_adapter for i in config.items())
+    assert config.llm_adapter is not None and "@" in config.llm_adapter
+
+
+def test_a_flag_that_does_not_apply_to_the_method_is_refused() -> None:
+    """``--max-depth`` on ``--method fd`` names the flag and the method, as before."""
+    with pytest.raises(ConfigError, match="--max-depth does not apply to --method fd"):
+        resolve_method("fd", flags={"max_depth": 1, "ns": None})
+    assert resolve_method("mcts", flags={"ns": 4, "alias": None}).label == "mcts:ns=4"
+
+
+def test_an_unknown_fast_downward_alias_is_refused_by_the_registry() -> None:
+    """The registry checks aliases: every entry point refuses one before any run."""
+    with pytest.raises(ConfigError, match="alias must be one of"):
+        resolve_method("fd:alias=nosuch")
+    with pytest.raises(ConfigError, match="alias must be one of"):
+        parse_methods("symbolic:alias=nosuch")

@@ -12,7 +12,7 @@ Records (RUNDIR/results.jsonl) are the only input of reports (``nsplan.bench.rep
 
 from nsplan.bench.config import PRESETS, BenchConfig, WorkItem, parse_n_range
 from nsplan.bench.executors import DaskExecutor, Executor, LocalExecutor
-from nsplan.bench.methods import MethodSpec, check_methods, parse_methods
+from nsplan.bench.methods import parse_methods
 from nsplan.bench.records import RecordStore, read_records
 from nsplan.bench.report import aggregate, time_ratios, write_report
 from nsplan.bench.runner import Progress, SweepSummary, run_sweep
@@ -23,13 +23,11 @@ __all__ = [
     "DaskExecutor",
     "Executor",
     "LocalExecutor",
-    "MethodSpec",
     "Progress",
     "RecordStore",
     "SweepSummary",
     "WorkItem",
     "aggregate",
-    "check_methods",
     "parse_methods",
     "parse_n_range",
     "read_records",

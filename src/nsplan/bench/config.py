@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from nsplan.bench.methods import MethodSpec, parse_methods, resolve
+from nsplan.bench.methods import parse_methods
 from nsplan.domains import domain_names, get_domain, paper_domains
 from nsplan.errors import ConfigError
 from nsplan.pipeline.methods import PAPER_SYMBOLIC
+from nsplan.pipeline.spec import ResolvedMethod
 
 __all__ = ["PRESETS", "BenchConfig", "WorkItem", "parse_n_range"]
 
@@ -73,12 +74,17 @@ def parse_n_range(text: str, option: str = "--n") -> tuple[int, ...]:
 
 @dataclass(frozen=True, slots=True)
 class WorkItem:
-    """One planning run: a generated problem and a method, under the item configuration."""
+    """One planning run: a generated problem and a method, under the item configuration.
+
+    The method is resolved once, when the sweep is configured, and travels to the worker
+    as its record; ``llm`` is the model spec with defaults and environment applied, and
+    ``llm_adapter`` the identity of the LoRA adapter it loads, hashed once per sweep.
+    """
 
     domain: str
     n: int
     index: int
-    method: MethodSpec
+    method: ResolvedMethod
     seed: int
     llm: str | None
     time_limit_s: float | None
@@ -100,6 +106,7 @@ class WorkItem:
             "n": self.n,
             "index": self.index,
             "method": self.method.label,
+            "method_record": self.method.to_record(),
             "seed": self.seed,
             "llm": self.llm,
             "time_limit_s": self.time_limit_s,
@@ -117,7 +124,7 @@ class WorkItem:
             domain=str(data["domain"]),
             n=int(data["n"]),
             index=int(data["index"]),
-            method=MethodSpec.parse(str(data["method"])),
+            method=ResolvedMethod.from_record(data["method_record"]),
             seed=int(data["seed"]),
             llm=data["llm"],
             time_limit_s=data["time_limit_s"],
@@ -136,7 +143,7 @@ class BenchConfig:
     domains: tuple[str, ...]
     ns: tuple[int, ...] | None
     problems: int
-    methods: tuple[MethodSpec, ...]
+    methods: tuple[ResolvedMethod, ...]
     llm: str | None = None
     seed: int = 0
     time_limit_s: float | None = 120.0
@@ -146,6 +153,8 @@ class BenchConfig:
     #: The model spec the model methods run (see ``model_spec``), fixed when the config is
     #: made, so that a later change of ``$NSPLAN_LLM`` cannot change what it says.
     resolved_llm: str = field(init=False, default="")
+    #: The identity of the LoRA adapter ``resolved_llm`` loads (its file hashed once, here).
+    llm_adapter: str | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         known = domain_names()
@@ -174,7 +183,10 @@ class BenchConfig:
             raise ConfigError(
                 f"the sweep has no runs: no domain takes the sizes --n {asked} ({smallest})"
             )
+        from nsplan.llm.spec import adapter_identity
+
         object.__setattr__(self, "resolved_llm", self._resolve_llm())
+        object.__setattr__(self, "llm_adapter", adapter_identity(self.resolved_llm))
 
     def check_cache(self) -> None:
         """Raise ConfigError, before any run, for a ``--cache`` file the runs cannot use.
@@ -251,14 +263,11 @@ class BenchConfig:
 
     def item_config(self) -> dict[str, Any]:
         """Return what shapes every record (not which items exist)."""
-        from nsplan.llm.spec import adapter_identity
-
-        llm = self.model_spec()
         return {
-            "llm": llm,
+            "llm": self.resolved_llm,
             # The LoRA adapter the model spec loads (its hash): a retrained policy is
             # another model, so its records are not mixed with the old one's.
-            "llm_adapter": adapter_identity(llm),
+            "llm_adapter": self.llm_adapter,
             "seed": self.seed,
             "time_limit_s": self.time_limit_s,
             "memory_mb": self.memory_mb,
@@ -277,9 +286,9 @@ class BenchConfig:
 
     def items(self) -> tuple[WorkItem, ...]:
         """Return every work item, in a fixed order: domain, n, problem, method."""
-        config = self.item_config()  # once: it hashes the LoRA adapter's file
+        config = self.item_config()
         h, adapter = _config_hash(config), config["llm_adapter"]
-        uses = {m.label: resolve(m).uses_model for m in self.methods}
+        uses = {m.label: m.uses_model for m in self.methods}
         return tuple(
             WorkItem(
                 domain=dom,

@@ -68,8 +68,6 @@ def pending_items(items: Sequence[WorkItem], store: RecordStore) -> list[WorkIte
     defaults (an older nsplan) would be mixed with new ones under one label. They are
     refused with the way out, never silently kept (one record per label is compared).
     """
-    from nsplan.bench.methods import resolve
-
     by_key = {str(r["key"]): r for r in store}
     checked: set[str] = set()
     for item in items:
@@ -77,7 +75,7 @@ def pending_items(items: Sequence[WorkItem], store: RecordStore) -> list[WorkIte
         if record is None or item.method.label in checked:
             continue
         checked.add(item.method.label)
-        resolved = resolve(item.method)
+        resolved = item.method
         recorded = record.get("method_params")
         if (recorded is None and resolved.plans_with_model) or (
             recorded is not None and recorded != dict(resolved.params)
@@ -106,7 +104,7 @@ def run_sweep(
     counts = tuple(distinct) if distinct is not None else distinct_problems(config)
     run_config = config.to_record() | {"distinct_problems": [d.to_record() for d in counts]}
     store = RecordStore(run_dir, run_config)
-    items = config.items()  # once: it hashes the adapter file and resolves every method
+    items = config.items()
     total = len(items)
     todo = pending_items(items, store)
     skipped = total - len(todo)

@@ -24,13 +24,11 @@ from typing import TYPE_CHECKING, Any
 
 from nsplan import __version__
 from nsplan.bench.config import WorkItem
-from nsplan.bench.methods import build_planner, resolve
 from nsplan.llm import UsageLedger, WatchedModel
 
 if TYPE_CHECKING:
     from nsplan.llm import LanguageModel, StageUsage
     from nsplan.model import Domain
-    from nsplan.pipeline.methods import ResolvedMethod
     from nsplan.planners import Planner
 
 __all__ = ["WorkContext", "failure_record", "run_item"]
@@ -56,7 +54,6 @@ class WorkContext:
     _model_spec: tuple[str | None, str | None, str] | None = None
     _planners: dict[str, Planner] = field(default_factory=dict)
     _domains: dict[str, Domain] = field(default_factory=dict)
-    _methods: dict[str, ResolvedMethod] = field(default_factory=dict)
 
     def domain(self, name: str, text: str) -> Domain:
         """Return the parsed domain ``name``: parsed once per worker, problems check against it."""
@@ -65,13 +62,6 @@ class WorkContext:
 
             self._domains[name] = parse_domain(text)
         return self._domains[name]
-
-    def method(self, item: WorkItem) -> ResolvedMethod:
-        """Return the item's method resolved against the registry, once per worker."""
-        label = item.method.label
-        if label not in self._methods:
-            self._methods[label] = resolve(item.method)
-        return self._methods[label]
 
     def model(self, item: WorkItem) -> LanguageModel | None:
         """Return the item's model (cached wrapper when a cache file is given), not loaded
@@ -100,8 +90,10 @@ class WorkContext:
         """Return the planner of the item's method, built once per worker."""
         label = item.method.label
         if label not in self._planners:
-            self._planners[label] = build_planner(
-                item.method, self.model(item), item.seed, self.ledger
+            from nsplan.pipeline import make_method
+
+            self._planners[label] = make_method(
+                item.method, model=self.model(item), seed=item.seed, ledger=self.ledger
             )
         return self._planners[label]
 
@@ -116,7 +108,7 @@ def _base(item: WorkItem) -> dict[str, Any]:
         "problem": f"{item.domain}-n{item.n:02d}-s{item.seed}-i{item.index:03d}",
         "method": item.method.label,
         "method_name": item.method.name,
-        "params": dict(item.method.params),
+        "params": dict(item.method.raw),
         "llm": item.llm,
         "llm_adapter": item.llm_adapter,
         "llm_identity": None,
@@ -141,19 +133,16 @@ def failure_record(
     item: WorkItem, stage: str, reason: str, status: str, time_total_s: float
 ) -> dict[str, Any]:
     """Return the record of an item that produced no plan (timeout, crash, error)."""
-    try:
-        resolved: ResolvedMethod | None = resolve(item.method)
-    except Exception:  # a method that does not resolve is this record's error already
-        resolved = None
+    resolved = item.method
     return {
         **_base(item),
-        "method_params": dict(resolved.params) if resolved is not None else None,
-        "plans_with_model": resolved.plans_with_model if resolved is not None else None,
+        "method_params": dict(item.method.params),
+        "plans_with_model": resolved.plans_with_model,
         "problem_hash": _problem_hash(item),
         "success": False,
         # Neither for a method that does not plan with the model (as in run_item's records).
-        "pure_success": False if resolved is None or resolved.plans_with_model else None,
-        "assisted_success": False if resolved is None or resolved.plans_with_model else None,
+        "pure_success": False if resolved.plans_with_model else None,
+        "assisted_success": False if resolved.plans_with_model else None,
         "status": status,
         "failure_stage": stage,
         "failure_reason": reason,
@@ -215,10 +204,8 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     start = ctx.clock()
     usage_before = dict(ctx.ledger.stages())
     identity: dict[str, Any] | None = None
-    resolved: ResolvedMethod | None = None
     digest: str | None = None
     try:
-        resolved = ctx.method(item)
         domain = get_domain(item.domain)
         problem = domain.generate(item.n, item.seed, item.index)
         task = parse_problem(ctx.domain(item.domain, domain.domain_pddl), problem.problem_pddl)
@@ -257,12 +244,12 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     stats = dict(result.stats)
     fallback = details.get("fallback")
     solved_by = details.get("solved_by")
-    model_plans = resolved.plans_with_model
+    model_plans = item.method.plans_with_model
     pure = bool(success and result.by_model) if model_plans else None
     record = {
         **_base(item),
         "llm_identity": identity,
-        "method_params": dict(resolved.params),
+        "method_params": dict(item.method.params),
         "plans_with_model": model_plans,
         "problem_hash": digest,
         "success": success,

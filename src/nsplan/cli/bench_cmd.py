@@ -83,7 +83,7 @@ def run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
 def _run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run the sweep; exit 0 when every item has a record (successes or not)."""
-    from nsplan.bench import BenchConfig, DaskExecutor, LocalExecutor, check_methods, run_sweep
+    from nsplan.bench import BenchConfig, DaskExecutor, LocalExecutor, run_sweep
     from nsplan.bench.problems import distinct_problems
     from nsplan.bench.records import RESULTS_FILE, read_records
     from nsplan.bench.report import write_report
@@ -101,7 +101,6 @@ def _run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         cache=args.cache,
         cache_mode=args.cache_mode,
     )
-    check_methods(config.methods)
     config.check_cache()
     executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.jobs)
     total = len(config.items())

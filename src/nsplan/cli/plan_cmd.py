@@ -90,11 +90,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(run=run)
 
 
-def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
-    """Map the flags that were given onto the method's parameters (None: not given)."""
-    from nsplan.pipeline.methods import METHODS
-
-    flags = {
+def _flags(args: argparse.Namespace) -> dict[str, Any]:
+    """Map the method flags onto the method's parameters (None: not given)."""
+    return {
         "decomposer": args.decomposer,
         "alias": args.alias,
         "max_depth": args.max_depth,
@@ -107,15 +105,6 @@ def _overrides(args: argparse.Namespace, name: str) -> dict[str, Any]:
         "fallback": args.fallback,
         "tree_dir": args.tree_dir,
     }
-    known = METHODS[name].params if name in METHODS else {}
-    out: dict[str, Any] = {}
-    for key, value in flags.items():
-        if value is None:
-            continue
-        if key not in known:
-            raise ConfigError(f"--{key.replace('_', '-')} does not apply to --method {name}")
-        out[key] = value
-    return out
 
 
 def _check_record_domain(path: str, data: dict[str, Any], domain_text: str) -> None:
@@ -172,13 +161,13 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     long generation is stopped rather than waited for.
     """
     from nsplan.llm import Deadline, UsageLedger, WatchedModel, default_spec, make_model
-    from nsplan.pipeline.methods import make_method, parse_method_spec, resolve_method
+    from nsplan.llm.spec import parse_spec
+    from nsplan.pipeline.methods import make_method, resolve_method
 
     limit = Budget(time_s=args.time_limit).time_s  # checked here, before any work
     deadline = Deadline.after(limit) if limit is not None else None
-    name, _ = parse_method_spec(args.method)
     # Resolved once, before any work: every parameter's name, type and range is checked.
-    method = resolve_method(args.method, **_overrides(args, name))
+    method = resolve_method(args.method, flags=_flags(args))
     ledger = UsageLedger()
     formulating = args.scene is not None or args.goal is not None or args.from_json is not None
     if formulating and args.problem is not None:
@@ -188,8 +177,10 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     _check_before_work(args, method, limit)
     progress = ModelProgress(err) if is_terminal(err) else None
     model = None
-    if method.uses_model or formulating:
-        raw = make_model(args.llm) if args.llm else make_model(None)
+    # The model spec with its defaults and the environment applied, once.
+    llm_spec = parse_spec(args.llm or default_spec()) if method.uses_model or formulating else None
+    if llm_spec is not None:
+        raw = make_model(llm_spec)
         model = WatchedModel(raw, deadline=deadline, progress=progress)
     try:
         formulation: dict[str, Any] | None = None
@@ -239,7 +230,7 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if formulation is not None:
         trace["formulation"] = formulation
     _write_trace(args.trace, trace)
-    model_name = (args.llm or default_spec()) if model is not None else None
+    model_name = str(llm_spec) if llm_spec is not None else None
     _summary(result, task, out, method.plans_with_model, model_name)
     if result.plan is not None:
         if args.output:
