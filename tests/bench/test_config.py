@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from nsplan.bench import BenchConfig, parse_methods, parse_n_range
-from nsplan.pipeline.methods import resolve_method
 from nsplan.errors import ConfigError
+from nsplan.pipeline.methods import resolve_method
 
 
 def test_n_ranges_and_lists_mix() -> None:
