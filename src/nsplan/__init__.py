@@ -11,7 +11,6 @@ the command line load the PDDL parser and the model layer whether it needs them 
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the type checker sees the real names; at run time __getattr__ loads them
@@ -20,20 +19,6 @@ if TYPE_CHECKING:  # the type checker sees the real names; at run time __getattr
     from nsplan.pddl import load_task, parse_task
 
 __version__ = "0.1.0"
-
-#: Public name -> the module that defines it (read by ``__getattr__``).
-_EXPORTS: dict[str, str] = {
-    "Literal": "nsplan.model",
-    "NsplanError": "nsplan.errors",
-    "Plan": "nsplan.model",
-    "PlanStep": "nsplan.model",
-    "Task": "nsplan.model",
-    "ValidationReport": "nsplan.model",
-    "load_task": "nsplan.pddl",
-    "parse_plan": "nsplan.model",
-    "parse_task": "nsplan.pddl",
-    "validate": "nsplan.model",
-}
 
 __all__ = [
     "Literal",
@@ -52,10 +37,15 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     """Import a re-exported name's module on first access, then keep the name here."""
-    module = _EXPORTS.get(name)
-    if module is None:
+    if name == "NsplanError":
+        from nsplan import errors as module
+    elif name in ("load_task", "parse_task"):
+        from nsplan import pddl as module  # type: ignore[no-redef]
+    elif name in __all__ and name != "__version__":
+        from nsplan import model as module  # type: ignore[no-redef]
+    else:
         raise AttributeError(f"module 'nsplan' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(module, name)
     globals()[name] = value  # later lookups are ordinary attribute reads
     return value
 

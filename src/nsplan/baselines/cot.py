@@ -43,7 +43,7 @@ from nsplan.model.plan import Plan, PlanStep
 from nsplan.model.task import Task
 from nsplan.model.validate import validate
 from nsplan.planners.base import Budget, PlanResult, Status, UsageMark
-from nsplan.prompts import example_text, load_prompt
+from nsplan.prompts import example_text, load_prompt, without_comments
 
 __all__ = ["CoTExample", "CoTPlanner", "build_cot_example", "cot_plan_grammar", "load_cot_examples"]
 
@@ -186,11 +186,6 @@ def parse_answer(answer: str) -> tuple[PlanStep, ...]:
     )
 
 
-def _strip_comments(pddl: str) -> str:
-    lines = (re.sub(r";.*", "", line).rstrip() for line in pddl.splitlines())
-    return "\n".join(line for line in lines if line.strip())
-
-
 class CoTPlanner:
     """The CoT baseline as a ``Planner``: one model call, the plan parsed and validated."""
 
@@ -242,7 +237,7 @@ class CoTPlanner:
         )
         user = self._prompt.fill(
             "user",
-            domain=_strip_comments(task.domain_pddl),
+            domain=without_comments(task.domain_pddl),
             examples=shown,
             problem=task.problem_pddl().strip(),
         )

@@ -10,9 +10,8 @@ needs them all to list the commands.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from nsplan import __version__
@@ -23,20 +22,80 @@ from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, Nspl
 if TYPE_CHECKING:
     from _typeshed import SupportsWrite
 
-#: Explicit registry: command name -> (module, name of its ``register(subparsers)`` function).
-#: The module is imported only when its command runs (see the module docstring); to add a
-#: command, add one line here.
-COMMANDS: dict[str, tuple[str, str]] = {
-    "validate": ("nsplan.cli.validate_cmd", "register"),
-    "solve": ("nsplan.cli.solve_cmd", "register"),
-    "generate": ("nsplan.cli.generate_cmd", "register"),
-    "llm": ("nsplan.cli.llm_cmd", "register"),
-    "robot-program": ("nsplan.cli.robot_cmd", "register"),
-    "simulate": ("nsplan.cli.robot_cmd", "register_simulate"),
-    "bench": ("nsplan.cli.bench_cmd", "register"),
-    "report": ("nsplan.cli.bench_cmd", "register_report"),
-    "plan": ("nsplan.cli.plan_cmd", "register"),
-    "policy": ("nsplan.cli.policy_cmd", "register"),
+def _validate(sub: Any) -> None:
+    from nsplan.cli.validate_cmd import register
+
+    register(sub)
+
+
+def _solve(sub: Any) -> None:
+    from nsplan.cli.solve_cmd import register
+
+    register(sub)
+
+
+def _generate(sub: Any) -> None:
+    from nsplan.cli.generate_cmd import register
+
+    register(sub)
+
+
+def _llm(sub: Any) -> None:
+    from nsplan.cli.llm_cmd import register
+
+    register(sub)
+
+
+def _robot_program(sub: Any) -> None:
+    from nsplan.cli.robot_cmd import register
+
+    register(sub)
+
+
+def _simulate(sub: Any) -> None:
+    from nsplan.cli.robot_cmd import register_simulate
+
+    register_simulate(sub)
+
+
+def _bench(sub: Any) -> None:
+    from nsplan.cli.bench_cmd import register
+
+    register(sub)
+
+
+def _report(sub: Any) -> None:
+    from nsplan.cli.bench_cmd import register_report
+
+    register_report(sub)
+
+
+def _plan(sub: Any) -> None:
+    from nsplan.cli.plan_cmd import register
+
+    register(sub)
+
+
+def _policy(sub: Any) -> None:
+    from nsplan.cli.policy_cmd import register
+
+    register(sub)
+
+
+#: Explicit registry: command name -> the function that adds its subparser. Each imports its
+#: command's module when called, that is only when its command runs (see the module
+#: docstring); to add a command, add a function and one line here.
+COMMANDS: dict[str, Callable[[Any], None]] = {
+    "validate": _validate,
+    "solve": _solve,
+    "generate": _generate,
+    "llm": _llm,
+    "robot-program": _robot_program,
+    "simulate": _simulate,
+    "bench": _bench,
+    "report": _report,
+    "plan": _plan,
+    "policy": _policy,
 }
 
 EPILOG = (
@@ -81,8 +140,7 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
     parser.add_argument("--version", action="version", version=f"nsplan {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS if commands is None else commands:
-        module, function = COMMANDS[name]
-        getattr(importlib.import_module(module), function)(sub)
+        COMMANDS[name](sub)
     return parser
 
 

@@ -28,7 +28,7 @@ from nsplan.decomposition.base import Decomposition, finish_subgoals
 from nsplan.llm import ChatMessage, Deadline, FinishReason, LLMRequest
 from nsplan.model import Literal
 from nsplan.planners.bitset import BitsetTask
-from nsplan.prompts import prompt_text
+from nsplan.prompts import prompt_text, without_comments
 
 if TYPE_CHECKING:
     from nsplan.decomposition.examples import DecompositionExample
@@ -221,7 +221,7 @@ def decomposition_prompt(sub: Task, example: DecompositionExample) -> str:
     """Return the decomposition prompt for ``sub`` (also the policy's training prompt)."""
     template = prompt_text("decompose")
     return template.format(
-        domain=_strip_comments(sub.domain_pddl),
+        domain=without_comments(sub.domain_pddl),
         example_problem=example.problem_pddl.strip(),
         example_explanation=example.explanation.strip(),
         example_subgoals="\n".join(
@@ -265,8 +265,3 @@ def _relaxed_reachable(task: Task) -> frozenset[tuple[str, tuple[str, ...]]]:
             break
         reached, pending = new, rest
     return frozenset(a for a, bit in bt.ids.items() if reached >> bit & 1)
-
-
-def _strip_comments(pddl: str) -> str:
-    lines = (re.sub(r";.*", "", line).rstrip() for line in pddl.splitlines())
-    return "\n".join(line for line in lines if line.strip())

@@ -54,7 +54,7 @@ from nsplan.llm.types import (
 )
 from nsplan.model.domain import Domain
 from nsplan.model.task import Task
-from nsplan.prompts import load_prompt
+from nsplan.prompts import load_prompt, without_comments
 
 __all__ = [
     "FormulationAttempt",
@@ -212,11 +212,6 @@ def check_problem(domain: Domain, problem_text: str) -> tuple[Task | None, str |
     return task, None
 
 
-def _strip_comments(pddl: str) -> str:
-    lines = (re.sub(r";.*", "", line).rstrip() for line in pddl.splitlines())
-    return "\n".join(line for line in lines if line.strip())
-
-
 def _example_objects(example: FormulationExample | None) -> dict[str, str]:
     return dict(example.objects) if example is not None else {}
 
@@ -237,7 +232,7 @@ def formulation_messages(
             "user",
             prompt.fill(
                 "user",
-                domain=_strip_comments(domain_text),
+                domain=without_comments(domain_text),
                 example=example_text,
                 scene=scene.strip(),
                 goal=goal.strip(),

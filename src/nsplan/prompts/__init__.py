@@ -17,7 +17,7 @@ from string import Template
 
 from nsplan.errors import ConfigError
 
-__all__ = ["PromptTemplate", "example_text", "load_prompt", "prompt_text"]
+__all__ = ["PromptTemplate", "example_text", "load_prompt", "prompt_text", "without_comments"]
 
 _SECTION = re.compile(r"^=== ([a-z0-9-]+) ===$", re.MULTILINE)
 
@@ -71,3 +71,13 @@ def example_text(domain_name: str, file_name: str) -> str | None:
         return ref.read_text("utf-8")
     except (FileNotFoundError, OSError):
         return None
+
+
+def without_comments(pddl: str) -> str:
+    """Return PDDL text without its comments and blank lines, as every prompt shows a domain.
+
+    Comments cost tokens and may say things the model should not rely on; the text is
+    otherwise unchanged, so the model sees the domain as written.
+    """
+    lines = (re.sub(r";.*", "", line).rstrip() for line in pddl.splitlines())
+    return "\n".join(line for line in lines if line.strip())
