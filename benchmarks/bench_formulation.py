@@ -78,7 +78,8 @@ def _parses(answer: str) -> bool:
     text, _ = extract_problem(answer)
     if text is None:
         return False
-    from nsplan.pddl.reader import parse_problem_text
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # test code
+    from pddl_reference import parse_problem_text
 
     try:
         parse_problem_text(text)

@@ -58,7 +58,8 @@ def generate(path: Path, megabytes: float, seed: int = 0) -> int:
 def one(problem: str, reader: str, repeat: int) -> None:
     """Load one problem ``repeat`` times in this process; print best time and peak memory."""
     if reader == "library":
-        from nsplan.pddl.reference import load_task_reference as load
+        sys.path.insert(0, str(ROOT / "tests"))  # the reference reader is test code
+        from pddl_reference import load_task_reference as load
     else:
         from nsplan.pddl import load_task as load
     best = float("inf")

@@ -132,7 +132,7 @@ def test_validate_output_does_not_depend_on_hash_seed(domain: str, problem: str,
 def test_reference_reader_leaves_tracebacklimit_alone() -> None:
     """The pddl library sets sys.tracebacklimit on a parse error; the reference reader undoes it."""
     from nsplan.errors import PDDLError
-    from nsplan.pddl.reference import load_task_reference
+    from pddl_reference import load_task_reference
 
     before = (hasattr(sys, "tracebacklimit"), getattr(sys, "tracebacklimit", None))
     with pytest.raises(PDDLError):

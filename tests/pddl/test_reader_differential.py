@@ -1,6 +1,6 @@
 """nsplan's own PDDL reader against the reference reader (the ``pddl`` library's parser).
 
-Both feed the same lifter (see ``nsplan.pddl.reference``), so equal tasks mean that the two
+Both feed the same lifter (see ``tests/pddl_reference.py``), so equal tasks mean that the two
 tokenizers and parsers read every file the same way.
 """
 
@@ -15,7 +15,7 @@ import pytest
 from nsplan.errors import PDDLError
 from nsplan.model import EffectTemplate, Task
 from nsplan.pddl import load_task
-from nsplan.pddl.reference import load_task_reference
+from pddl_reference import load_task_reference
 from support import DATA
 
 #: IPC files from AI-Planning/classical-domains whose licence allows redistribution (see

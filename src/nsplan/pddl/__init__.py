@@ -2,7 +2,7 @@
 
 nsplan reads PDDL with its own small reader (``sexpr``: tokenizer and s-expression parser;
 ``lift_domain``/``lift_problem``: the checks and the lifting into model values). The ``pddl``
-library is kept as the reference reader (``nsplan.pddl.reference``) for differential tests.
+library is kept as the reference reader of the differential tests (``tests/pddl_reference.py``).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """Tokenize PDDL text and parse it into s-expressions (nested lists of lower-case words), fast.
 
-This is nsplan's own reader for PDDL (the ``pddl`` library is kept as the reference reader in
-``nsplan.pddl.reference``): the library's lark grammar took about 0.1 s for a 17-block problem
-and 2.5 s per MB. PDDL's concrete syntax is only parentheses and words, so one regular
-expression finds the tokens; the checks that a grammar would do (which keyword may come
-where) are done by the lifters, which know what they expected and say so.
+This is nsplan's own reader for PDDL (the ``pddl`` library is kept as the tests' reference
+reader, ``tests/pddl_reference.py``): the library's lark grammar took about 0.1 s for a
+17-block problem and 2.5 s per MB. PDDL's concrete syntax is only parentheses and words, so
+one regular expression finds the tokens; the checks that a grammar would do (which keyword
+may come where) are done by the lifters, which know what they expected and say so.
 
 Speed: a Python loop over tokens costs about a microsecond each, too slow for 50 MB problems.
 So the token list is joined into JSON text (``(`` -> ``[``, words quoted) and ``json.loads``
