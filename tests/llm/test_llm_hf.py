@@ -117,6 +117,7 @@ def test_without_numpy_the_spec_names_the_extra(
 
     monkeypatch.setitem(sys.modules, "numpy", None)
     monkeypatch.delitem(sys.modules, "nsplan.llm.hf", raising=False)
+    monkeypatch.delitem(sys.modules, "nsplan.llm.hf_decode", raising=False)
     with pytest.raises(LLMConfigError, match=r"numpy is not installed.*pip install 'nsplan\[hf\]'"):
         make_model(f"hf:{tmp_path}")
     out, err = io.StringIO(), io.StringIO()

@@ -41,7 +41,7 @@ from nsplan.llm.backend import LanguageModel
 
 if TYPE_CHECKING:
     from nsplan.llm.adapter import AdapterInfo
-    from nsplan.llm.embedded import EmbeddedConfig
+    from nsplan.llm.embedded_config import EmbeddedConfig
 
 __all__ = [
     "BACKENDS",
@@ -179,7 +179,7 @@ def make_model(
 
 
 def _embedded_config(spec: LLMSpec, path: Path, backend: str) -> EmbeddedConfig:
-    from nsplan.llm.embedded import EmbeddedConfig
+    from nsplan.llm.embedded_config import EmbeddedConfig
 
     mmproj = spec.get("mmproj")
     options: dict[str, Any] = {  # read (and checked) before the adapter is looked for
@@ -200,7 +200,7 @@ def _threads(spec: LLMSpec) -> int:
     """
     if (spec.get("threads") or "auto") != "auto":
         return spec.get_int("threads", 1)
-    from nsplan.llm.embedded import auto_threads
+    from nsplan.llm.embedded_config import auto_threads
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     try:
@@ -257,8 +257,9 @@ def _make_gguf(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
 
 
 def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
-    from nsplan.llm import openai_compat as oa
-    from nsplan.llm.openai_compat import OpenAICompatModel, OpenAIConfig
+    from nsplan.llm import openai_config as oa
+    from nsplan.llm.openai_compat import OpenAICompatModel
+    from nsplan.llm.openai_config import OpenAIConfig
 
     key_env = spec.get("api_key_env") or "OPENAI_API_KEY"
     base_url = ctx.base_url or spec.get("base_url") or ctx.env.get("OPENAI_BASE_URL") or None
