@@ -265,62 +265,12 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
 
     plt.rcParams["svg.hashsalt"] = "nsplan"  # stable ids: the same records, the same SVG
     domains = sorted({c.domain for c in cells})
-    methods = list(dict.fromkeys(c.method for c in cells))
-    model_methods = {c.method for c in cells if c.plans_with_model}
-    assisted_methods = {c.method for c in cells if c.plans_with_model and c.assisted_successes}
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     fig, axes = plt.subplots(
         2, len(domains), figsize=(4.2 * len(domains), 6.6), squeeze=False, sharex="col"
     )
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for col, domain in enumerate(domains):
-        top, bottom = axes[0][col], axes[1][col]
-        sizes = sorted({c.n for c in cells if c.domain == domain})
-        # Lines at the same value stay apart: each method is shifted a little along x and
-        # has its own marker.
-        width = 0.5 if len(sizes) < 2 else 0.3 * min(b - a for a, b in zip(sizes, sizes[1:]))
-        for k, method in enumerate(methods):
-            cs = sorted(
-                (c for c in cells if c.domain == domain and c.method == method), key=lambda c: c.n
-            )
-            if not cs:
-                continue
-            dx = (k - (len(methods) - 1) / 2) * width / max(len(methods), 1)
-            style = {
-                "marker": _MARKERS[k % len(_MARKERS)],
-                "color": colours[k % len(colours)],
-                "markersize": 5,
-            }
-            xs = [c.n + dx for c in cs]
-            label = f"{method} (pure)" if method in model_methods else method
-            top.plot(xs, [100 * c.headline_rate for c in cs], label=label, **style)
-            if method in assisted_methods:
-                top.plot(
-                    xs,
-                    [100 * c.success_rate for c in cs],
-                    linestyle="--",
-                    alpha=0.6,
-                    label=f"{method} (incl. assisted by a symbolic planner)",
-                    **style,
-                )
-            timed = [(x, c.median_time_s) for x, c in zip(xs, cs) if c.median_time_s is not None]
-            if timed:
-                bottom.plot(
-                    [x for x, _ in timed],
-                    [max(t, 1e-3) for _, t in timed],
-                    label=label,
-                    **style,
-                )
-        top.set_title(domain)
-        top.set_ylim(-5, 105)
-        top.set_ylabel("success rate (%)")
-        bottom.set_yscale("log")
-        bottom.set_ylabel("planning time (s), median")
-        bottom.set_xlabel("n")
-        bottom.set_xticks(sizes)
-        if len(sizes) == 1:
-            bottom.set_xlim(sizes[0] - 0.6, sizes[0] + 0.6)
-        top.grid(alpha=0.3)
-        bottom.grid(alpha=0.3, which="both")
+        _panel(cells, domain, axes[0][col], axes[1][col], colours)
     handles: dict[str, Any] = {}
     for ax in axes[0]:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -338,24 +288,63 @@ def _figure(cells: Sequence[Cell], out: Path) -> list[Path]:
         "time: median of the runs that finished before their limit (timeouts: see the table)",
         title_fontsize="x-small",
     )
-    extra = [legend]
     paths = [out / "figure.png", out / "figure.svg"]
     # "tight" grows the canvas to hold the legend below the panels, whatever its size.
-    fig.savefig(
-        paths[0],
-        dpi=110,
-        metadata={"Software": None},
-        bbox_inches="tight",
-        bbox_extra_artists=extra,
-    )
-    fig.savefig(
-        paths[1],
-        metadata={"Date": None, "Creator": None},
-        bbox_inches="tight",
-        bbox_extra_artists=extra,
-    )
+    tight: dict[str, Any] = {"bbox_inches": "tight", "bbox_extra_artists": [legend]}
+    fig.savefig(paths[0], dpi=110, metadata={"Software": None}, **tight)
+    fig.savefig(paths[1], metadata={"Date": None, "Creator": None}, **tight)
     plt.close(fig)
     return paths
+
+
+def _panel(cells: Sequence[Cell], domain: str, top: Any, bottom: Any, colours: list[str]) -> None:
+    """Draw one domain's column: success rates above, median planning times below."""
+    methods = list(dict.fromkeys(c.method for c in cells))
+    model_methods = {c.method for c in cells if c.plans_with_model}
+    assisted_methods = {c.method for c in cells if c.plans_with_model and c.assisted_successes}
+    sizes = sorted({c.n for c in cells if c.domain == domain})
+    # Lines at the same value stay apart: each method is shifted a little along x and has
+    # its own marker.
+    width = 0.5 if len(sizes) < 2 else 0.3 * min(b - a for a, b in zip(sizes, sizes[1:]))
+    for k, method in enumerate(methods):
+        cs = sorted(
+            (c for c in cells if c.domain == domain and c.method == method), key=lambda c: c.n
+        )
+        if not cs:
+            continue
+        dx = (k - (len(methods) - 1) / 2) * width / max(len(methods), 1)
+        style = {
+            "marker": _MARKERS[k % len(_MARKERS)],
+            "color": colours[k % len(colours)],
+            "markersize": 5,
+        }
+        xs = [c.n + dx for c in cs]
+        label = f"{method} (pure)" if method in model_methods else method
+        top.plot(xs, [100 * c.headline_rate for c in cs], label=label, **style)
+        if method in assisted_methods:
+            top.plot(
+                xs,
+                [100 * c.success_rate for c in cs],
+                linestyle="--",
+                alpha=0.6,
+                label=f"{method} (incl. assisted by a symbolic planner)",
+                **style,
+            )
+        timed = [(x, c.median_time_s) for x, c in zip(xs, cs) if c.median_time_s is not None]
+        if timed:
+            times = [max(t, 1e-3) for _, t in timed]
+            bottom.plot([x for x, _ in timed], times, label=label, **style)
+    top.set_title(domain)
+    top.set_ylim(-5, 105)
+    top.set_ylabel("success rate (%)")
+    bottom.set_yscale("log")
+    bottom.set_ylabel("planning time (s), median")
+    bottom.set_xlabel("n")
+    bottom.set_xticks(sizes)
+    if len(sizes) == 1:
+        bottom.set_xlim(sizes[0] - 0.6, sizes[0] + 0.6)
+    top.grid(alpha=0.3)
+    bottom.grid(alpha=0.3, which="both")
 
 
 def write_report(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:

@@ -14,12 +14,13 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from nsplan.cli.exit_codes import ExitCode
 from nsplan.cli.output import ModelProgress, is_terminal
+from nsplan.cli.plan_summary import print_summary
 from nsplan.errors import ConfigError
 from nsplan.model import Plan, Task, format_plan, write_plan
-from nsplan.planners import Budget, PlanResult
+from nsplan.planners import Budget
 
 if TYPE_CHECKING:
-    from nsplan.llm import Deadline
+    from nsplan.llm import Deadline, LanguageModel, UsageLedger
     from nsplan.pipeline.methods import ResolvedMethod
 
 
@@ -183,28 +184,9 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raw = make_model(llm_spec)
         model = WatchedModel(raw, deadline=deadline, progress=progress)
     try:
-        formulation: dict[str, Any] | None = None
-        if formulating:
-            assert model is not None
-            task, formulation, reason = _formulate(args, model, ledger, err, deadline, progress)
-            if task is None:
-                _write_trace(
-                    args.trace,
-                    {
-                        "formulation": formulation,
-                        "verdict": {
-                            "success": False,
-                            "failure_stage": "formulation",
-                            "failure_reason": reason,
-                        },
-                    },
-                )
-                print(f"formulation failed: {reason}", file=out)
-                return ExitCode.NEGATIVE
-        else:
-            from nsplan.pddl import load_task
-
-            task = load_task(args.domain, args.problem)
+        task, formulation = _task(args, formulating, model, ledger, out, err, deadline, progress)
+        if task is None:
+            return ExitCode.NEGATIVE
         left = None if deadline is None else deadline.remaining()
         if deadline is not None and left is not None and left <= 0:
             reason = f"time limit of {deadline.limit_s:g} s reached before planning started"
@@ -231,7 +213,7 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         trace["formulation"] = formulation
     _write_trace(args.trace, trace)
     model_name = str(llm_spec) if llm_spec is not None else None
-    _summary(result, task, out, method.plans_with_model, model_name)
+    print_summary(result, out, method.plans_with_model, model_name)
     if result.plan is not None:
         if args.output:
             write_plan(args.output, result.plan)
@@ -239,6 +221,34 @@ def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             print(format_plan(result.plan), end="", file=out)
         return _robot_steps(args, task, result.plan, out)
     return ExitCode.NEGATIVE
+
+
+def _task(
+    args: argparse.Namespace,
+    formulating: bool,
+    model: LanguageModel | None,
+    ledger: UsageLedger,
+    out: TextIO,
+    err: TextIO,
+    deadline: Deadline | None,
+    progress: ModelProgress | None,
+) -> tuple[Task | None, dict[str, Any] | None]:
+    """Return the task to plan (read, or formulated by the model) and the formulation record.
+
+    A failed formulation is said in one line and written to the trace; the task is then None.
+    """
+    if not formulating:
+        from nsplan.pddl import load_task
+
+        return load_task(args.domain, args.problem), None
+    if model is None:
+        raise ConfigError("formulation needs a language model")
+    task, formulation, reason = _formulate(args, model, ledger, err, deadline, progress)
+    if task is None:
+        verdict = {"success": False, "failure_stage": "formulation", "failure_reason": reason}
+        _write_trace(args.trace, {"formulation": formulation, "verdict": verdict})
+        print(f"formulation failed: {reason}", file=out)
+    return task, formulation
 
 
 def _robot_steps(args: argparse.Namespace, task: Task, plan: Plan, out: TextIO) -> int:
@@ -335,73 +345,3 @@ def _write_trace(path: str | None, trace: dict[str, Any]) -> None:
         json.dumps(trace, indent=2, sort_keys=True, default=str) + "\n", encoding="utf-8"
     )
     tmp.replace(target)
-
-
-def _summary(
-    result: PlanResult,
-    task: Task,
-    out: TextIO,
-    plans_with_model: bool,
-    model_name: str | None = None,
-) -> None:
-    d = result.details
-    s = result.stats
-    verdict = "valid plan" if result.plan is not None else "no valid plan"
-    length = f", {len(result.plan)} steps" if result.plan is not None else ""
-    print(f"{verdict}{length} ({result.planner}, {result.wall_time_s:.2f} s)", file=out)
-    if plans_with_model and result.plan is not None:
-        # The paper's success for a model planner: every action from the model.
-        if result.by_model:
-            print("  pure: every action came from the model", file=out)
-        else:
-            by = d.get("solved_by") or {}
-            print(
-                "  assisted, not pure: "
-                f"{by.get('fallback', 0)} sub-plan(s) by a symbolic fallback, "
-                f"{by.get('resplit', 0)} subgoal(s) re-split, {by.get('model', 0)} by the model",
-                file=out,
-            )
-    if s:
-        times = ", ".join(
-            f"{stage} {s.get(f'time_{stage}_s', 0):.2f} s"
-            for stage in ("decomposition", "planning", "validation")
-        )
-        print(
-            f"  subgoals {int(s.get('subgoals', 0))}, "
-            f"re-decompositions {int(s.get('redecompositions', 0))}, {times}",
-            file=out,
-        )
-        if s.get("llm_calls"):
-            print(
-                f"  model: {int(s['llm_calls'])} calls, {int(s['prompt_tokens'])}+"
-                f"{int(s['completion_tokens'])} tokens, {s['llm_time_s']:.2f} s",
-                file=out,
-            )
-    _model_errors(d.get("model_errors") or [], s, result, out, plans_with_model, model_name)
-    if d.get("fallback"):
-        print(f"  fallback: {d['fallback']}", file=out)
-    if result.plan is None:
-        reason = d.get("failure_reason") or result.message
-        # A planner without stages (CoT) failed at planning: its plan did not validate.
-        print(f"  failed stage: {d.get('failure_stage') or 'planning'}: {reason}", file=out)
-
-
-def _model_errors(
-    errors: list[dict[str, str]],
-    stats: Any,
-    result: PlanResult,
-    out: TextIO,
-    plans_with_model: bool,
-    model_name: str | None,
-) -> None:
-    """Say that model calls failed: a plan from a symbolic planner must not hide a dead model."""
-    if not errors:
-        return
-    first = errors[0].get("message", "")
-    where = f"{model_name}: {first}" if model_name else first
-    who = "symbolic fallback" if plans_with_model else "symbolic planner"
-    then = f"the plan came from the {who}" if result.plan is not None else "no plan"
-    if not stats or not stats.get("llm_calls"):
-        print(f"  model: unreachable ({where}); {then}", file=out)
-    else:
-        print(f"  model: {len(errors)} call(s) failed (first: {where})", file=out)
