@@ -5,9 +5,10 @@
     from nsplan.pipeline import make_method
     planner = make_method("symbolic:decomposer=agenda")
     result = planner.solve(task, Budget(time_s=60))
-    result.details["trace"], result.details["failure_stage"], result.stats["subgoals"]
+    result.details["trace"], result.failure_stage, result.usage, result.stats["subgoals"]
 
-``planner`` is the subgoal loop (``NeuroSymbolicPlanner``), ``aggregate`` joins, shortens and
+``planner`` is the method as a planner (``NeuroSymbolicPlanner``), ``subgoals`` its subgoal
+loop, ``trace`` the run's bookkeeping and trace, ``aggregate`` joins, shortens and
 validates the sub-plans, ``auto`` picks a subgoal planner per sub-problem, and ``methods``
 is the registry that assembles whole methods (the paper's and the baselines) from a spec.
 Formulation and decomposition, the stages before, are ``nsplan.formulation`` and
