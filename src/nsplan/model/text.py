@@ -4,7 +4,8 @@ This lives in the model layer, not in ``nsplan.pddl``, so that ``Task.problem_pd
 no import of the reader: the layers stay one-way (``pddl`` -> ``model``). It takes the
 problem's pieces and its ``Domain``, never a ``Task``, so ``nsplan.model.task`` calls it
 and is not imported back.
-``nsplan.pddl.writer`` re-exports these functions, and the benchmark generators write
+
+``nsplan.pddl.writer`` is their public home in the PDDL layer, and the benchmark generators write
 through them, so there is one problem writer and one ``Atom`` type.
 
 Output depends only on the values handed in, never on set order: the same task always gives
