@@ -190,37 +190,30 @@ class UsageMark:
         return replace(total, errors=errors, stages=tuple(stages))
 
 
+#: The counts a ledger stage and a ``ModelUsage`` share.
+_COUNTS = (
+    "calls",
+    "samples",
+    "cached_samples",
+    "prompt_tokens",
+    "completion_tokens",
+    "wall_time_s",
+)
+
+
 def _read(usage: _StageCounts) -> ModelUsage:
-    return ModelUsage(
-        usage.calls,
-        usage.samples,
-        usage.cached_samples,
-        usage.prompt_tokens,
-        usage.completion_tokens,
-        usage.wall_time_s,
-    )
+    counts: dict[str, Any] = {name: getattr(usage, name) for name in _COUNTS}
+    return ModelUsage(**counts)
 
 
 def _minus(a: ModelUsage, b: ModelUsage) -> ModelUsage:
-    return ModelUsage(
-        a.calls - b.calls,
-        a.samples - b.samples,
-        a.cached_samples - b.cached_samples,
-        a.prompt_tokens - b.prompt_tokens,
-        a.completion_tokens - b.completion_tokens,
-        a.wall_time_s - b.wall_time_s,
-    )
+    counts: dict[str, Any] = {name: getattr(a, name) - getattr(b, name) for name in _COUNTS}
+    return ModelUsage(**counts)
 
 
 def _plus(a: ModelUsage, b: ModelUsage) -> ModelUsage:
-    return ModelUsage(
-        a.calls + b.calls,
-        a.samples + b.samples,
-        a.cached_samples + b.cached_samples,
-        a.prompt_tokens + b.prompt_tokens,
-        a.completion_tokens + b.completion_tokens,
-        a.wall_time_s + b.wall_time_s,
-    )
+    counts: dict[str, Any] = {name: getattr(a, name) + getattr(b, name) for name in _COUNTS}
+    return ModelUsage(**counts)
 
 
 @dataclass(frozen=True, slots=True)
