@@ -171,7 +171,7 @@ def with_model(
                 result = planner.solve(sub, Budget(600))
                 tree = result.details["tree"]
                 checked = int(result.stats["checked_actions"])
-                pure = bool(result.details["pure_success"])
+                pure = result.by_model
                 pooled[(domain, constrain)][0] += tree.get("accepted_actions", 0)
                 pooled[(domain, constrain)][1] += checked
                 pooled[(domain, constrain)][2] += int(pure)

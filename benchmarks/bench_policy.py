@@ -178,7 +178,7 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
                         "applicable_share": result.stats.get("applicable_share", 0.0),
                         "checked": result.stats.get("checked_actions", 0),
                         "tree_solution": bool(tree.get("goal_nodes")),
-                        "pure": bool(result.details.get("pure_success")) and result.status.solved,
+                        "pure": result.by_model and result.status.solved,
                         "plan_length": len(result.plan) if result.plan is not None else None,
                         "completion_tokens": result.stats.get("completion_tokens", 0),
                         "time_s": round(time.perf_counter() - start, 2),

@@ -69,7 +69,7 @@ def test_mcts_planner_samples_the_policy_with_its_own_prompt() -> None:
     result = MCTSPlanner(model, examples=(), fallback=None, ns=2).solve(  # type: ignore[arg-type]
         sub, Budget(time_s=30)
     )
-    assert result.status.solved and result.details["pure_success"]
+    assert result.status.solved and result.by_model
     assert result.details["prompt"] == POLICY_PROMPT
     sent = scripted.requests[0]
     assert sent.messages[0].content.startswith("Write a plan, one action per line.")
