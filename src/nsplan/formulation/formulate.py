@@ -37,9 +37,8 @@ from nsplan.errors import ConfigError, ContextOverflowError, NsplanError, PDDLEr
 from nsplan.formulation.examples import (
     FormulationExample,
     formulation_example,
-    synthetic_example,
 )
-from nsplan.formulation.score import FormulationScore, formulation_accuracy
+from nsplan.formulation.result import FormulationAttempt, FormulationResult
 from nsplan.grammars.problem import candidate_objects, domain_signature, problem_grammar
 from nsplan.llm import request_key
 from nsplan.llm.accounting import UsageLedger
@@ -54,110 +53,20 @@ from nsplan.llm.types import (
 )
 from nsplan.model.domain import Domain
 from nsplan.model.task import Task
-from nsplan.prompts import load_prompt, without_comments
+from nsplan.prompts import PromptTemplate, load_prompt, without_comments
 
 __all__ = [
     "FormulationAttempt",
-    "FormulationExample",
     "FormulationResult",
-    "FormulationScore",
     "check_problem",
     "extract_problem",
     "formulate",
-    "formulation_accuracy",
     "formulation_messages",
-    "formulation_example",
-    "synthetic_example",
 ]
 
 #: The ledger stage names this module books model calls to.
 STAGE = "formulation"
 SCENE_STAGE = "formulation-scene"
-
-
-@dataclass(frozen=True, slots=True)
-class FormulationAttempt:
-    """One model call of the stage: what was asked (by cache key), what came back, verdict."""
-
-    round: int
-    kind: str  # "scene" (image description) or "problem"
-    request_key: str
-    answer: str
-    finish_reason: str
-    grammar: bool
-    error: str | None
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    wall_time_s: float = 0.0
-
-    def to_record(self) -> dict[str, Any]:
-        """Return a JSON-able form."""
-        return {
-            "round": self.round,
-            "kind": self.kind,
-            "request_key": self.request_key,
-            "answer": self.answer,
-            "finish_reason": self.finish_reason,
-            "grammar": self.grammar,
-            "error": self.error,
-            "prompt_tokens": self.prompt_tokens,
-            "completion_tokens": self.completion_tokens,
-            "wall_time_s": self.wall_time_s,
-        }
-
-
-@dataclass(frozen=True, slots=True)
-class FormulationResult:
-    """The outcome of the stage.
-
-    ``rounds`` counts problem-writing calls (1 = right first time). ``errors`` has one entry
-    per failed round, in order. ``problem_pddl`` is the last answer's problem text (the
-    checked problem when ``ok``; empty when no answer held one). ``grammar_used`` is True when
-    every problem call was sent with a grammar that the backend applied.
-    ``time_limit_reached`` is True when the deadline ended the stage (the last error says so).
-    """
-
-    ok: bool
-    task: Task | None
-    problem_pddl: str
-    rounds: int
-    errors: tuple[str, ...]
-    attempts: tuple[FormulationAttempt, ...]
-    grammar_used: bool
-    scene: str
-    example_source: str
-    prompt_version: str
-    wall_time_s: float = 0.0
-    notes: tuple[str, ...] = field(default=())
-    time_limit_reached: bool = False
-
-    @property
-    def completion_tokens(self) -> int:
-        """Return the tokens the model generated in this stage (all calls)."""
-        return sum(a.completion_tokens for a in self.attempts)
-
-    @property
-    def failure_reason(self) -> str | None:
-        """Return the last error when the stage failed, else None."""
-        return None if self.ok else (self.errors[-1] if self.errors else "no answer")
-
-    def to_record(self) -> dict[str, Any]:
-        """Return a JSON-able form for traces."""
-        return {
-            "ok": self.ok,
-            "problem_pddl": self.problem_pddl,
-            "rounds": self.rounds,
-            "errors": list(self.errors),
-            "failure_reason": self.failure_reason,
-            "attempts": [a.to_record() for a in self.attempts],
-            "grammar_used": self.grammar_used,
-            "scene": self.scene,
-            "example_source": self.example_source,
-            "prompt_version": self.prompt_version,
-            "wall_time_s": self.wall_time_s,
-            "notes": list(self.notes),
-            "time_limit_reached": self.time_limit_reached,
-        }
 
 
 _DEFINE = re.compile(r"\(\s*define\b", re.IGNORECASE)
@@ -261,11 +170,9 @@ def formulate(
     """Write, check and repair a problem PDDL for ``scene`` and ``goal`` (module docstring).
 
     ``example`` None picks the shipped example of a benchmark domain or a synthetic one
-    (``use_example=False``: no example at all). ``max_tokens`` defaults to twice the
-    example problem's length in characters over three (at least 384). Raises only on bad
-    input (a domain that does not parse, no scene at all) and on model failures that are not
-    the answer's fault (unreachable server); a context overflow and the ``deadline``
-    (``Deadline.after(30)``) end the stage cleanly.
+    (``use_example=False``: none). Raises only on bad input (a domain that does not parse, no
+    scene) and on model failures that are not the answer's fault (unreachable server); a
+    context overflow and the ``deadline`` (``Deadline.after(30)``) end the stage cleanly.
     """
     if repair_rounds < 0:
         raise ConfigError(f"repair_rounds must be >= 0, not {repair_rounds}")
@@ -273,13 +180,9 @@ def formulate(
     from nsplan.pddl import parse_domain
 
     domain = parse_domain(domain_text)  # once: every candidate problem is checked against it
-    signature = domain_signature(domain)
-    prompt = load_prompt("formulation")
-    if example is None and use_example:
-        example = formulation_example(domain)
-    if not use_example:
-        example = None
-    notes: list[str] = []
+    signature, prompt = domain_signature(domain), load_prompt("formulation")
+    example = (example or formulation_example(domain)) if use_example else None
+    notes: tuple[str, ...] = ()
     attempts: list[FormulationAttempt] = []
     problem_model = ledger.meter(model, STAGE) if ledger is not None else model
 
@@ -287,108 +190,150 @@ def formulate(
         question = prompt.section("scene-question").strip()
         described = _describe(model, image, question, ledger, seed, deadline, progress)
         attempts.append(described)
-        if described.error is None:
-            scene = f"{described.answer.strip()}\n{scene}".strip()
-        else:
-            notes.append(f"scene description failed: {described.error}")
+        scene, notes = _described_scene(scene, described)
     if not scene.strip():
         raise ConfigError("formulation needs a scene description (text or an image)")
 
     messages = formulation_messages(domain_text, scene, goal, example)
-    grammar = None
-    if constrain:
-        objects = candidate_objects(scene, signature, _example_objects(example))
-        grammar = problem_grammar(signature, objects)
-    if max_tokens is None:
-        base = len(example.problem_pddl) if example is not None else 600
-        max_tokens = max(384, 2 * base // 3)
+    objects = candidate_objects(scene, signature, _example_objects(example)) if constrain else None
+    grammar = problem_grammar(signature, objects) if objects is not None else None
+    if max_tokens is None:  # room for a problem twice the example's size (in tokens)
+        max_tokens = max(384, 2 * (len(example.problem_pddl) if example else 600) // 3)
 
-    errors: list[str] = []
-    grammar_applied = constrain
-    last_problem = ""
-    task: Task | None = None
-    rounds = 0
-    previous: tuple[str, str] | None = None
-    timed_out = False
+    base = LLMRequest(
+        messages=messages,
+        temperature=0.0,
+        seed=seed,
+        max_tokens=max_tokens,
+        grammar=grammar,
+        deadline=deadline,
+        progress=progress,
+    )
+    loop = _Loop(grammar_applied=constrain)
     for rnd in range(1 + repair_rounds):
         if deadline is not None and deadline.passed():
-            timed_out = True
-            errors.append(_time_limit_error(deadline, attempts))
+            loop.timed_out = True
+            loop.errors.append(_time_limit_error(deadline, attempts))
             break
-        request_messages: tuple[ChatMessage, ...] = messages
-        if previous is not None:
-            request_messages = messages + (
-                ChatMessage("assistant", previous[0]),
-                ChatMessage("user", prompt.fill("repair", errors=f"- {previous[1]}")),
-            )
-        request = LLMRequest(
-            messages=request_messages,
-            temperature=0.0,
-            seed=seed,
-            max_tokens=max_tokens,
-            grammar=grammar,
-            deadline=deadline,
-            progress=progress,
-        )
-        key = request_key(model.identity, request)
-        rounds = rnd + 1
-        try:
-            completion = problem_model.complete(request)
-        except ContextOverflowError as exc:
-            errors.append(f"the prompt does not fit the model's context: {exc}")
-            attempts.append(
-                FormulationAttempt(
-                    rnd + 1, "problem", key, "", "error", grammar is not None, errors[-1]
-                )
-            )
+        request = replace(base, messages=messages + _repair_turn(loop.previous, prompt))
+        loop.rounds = rnd + 1
+        if not _round(loop, rnd + 1, request, model, problem_model, domain, attempts, deadline):
             break
-        sample = completion.samples[0]
-        if Fallback.NO_GRAMMAR in sample.fallbacks or Fallback.NO_GRAMMAR in completion.fallbacks:
-            grammar_applied = False
-        timed_out = sample.timed_out
-        text, error = (None, None) if timed_out else extract_problem(sample.text)
-        if text is not None:
-            last_problem = text
-            task, error = check_problem(domain, text)
-        attempts.append(
-            FormulationAttempt(
-                round=rnd + 1,
-                kind="problem",
-                request_key=key,
-                answer=sample.text,
-                finish_reason=sample.finish_reason.value,
-                grammar=grammar is not None,
-                error=error,
-                prompt_tokens=completion.usage.prompt_tokens,
-                completion_tokens=completion.usage.completion_tokens,
-                wall_time_s=completion.usage.wall_time_s,
-            )
-        )
-        if timed_out:  # by our deadline, or by one a wrapper of the model put on the call
-            errors.append(_time_limit_error(deadline, attempts))
-            attempts[-1] = replace(attempts[-1], error=errors[-1])
-            break
-        if error is None:
-            break
-        errors.append(error)
-        task = None
-        previous = (sample.text.strip() or "(empty answer)", error)
 
-    return FormulationResult(
-        ok=task is not None,
-        task=task,
-        problem_pddl=last_problem,
-        rounds=rounds,
-        errors=tuple(errors),
-        attempts=tuple(attempts),
-        grammar_used=grammar is not None and grammar_applied,
+    return loop.result(
+        attempts,
+        grammar=grammar is not None,
         scene=scene,
         example_source=example.source if example is not None else "none",
         prompt_version=prompt.version,
         wall_time_s=time.perf_counter() - start,
-        notes=tuple(notes),
-        time_limit_reached=timed_out,
+        notes=notes,
     )
+
+
+def _described_scene(scene: str, described: FormulationAttempt) -> tuple[str, tuple[str, ...]]:
+    """Put the model's description of the image before the scene text; note a failure."""
+    if described.error is not None:
+        return scene, (f"scene description failed: {described.error}",)
+    return f"{described.answer.strip()}\n{scene}".strip(), ()
+
+
+def _repair_turn(
+    previous: tuple[str, str] | None, prompt: PromptTemplate
+) -> tuple[ChatMessage, ...]:
+    """Return the turns that show the model its last wrong answer and what was wrong."""
+    if previous is None:
+        return ()
+    answer, error = previous
+    return (
+        ChatMessage("assistant", answer),
+        ChatMessage("user", prompt.fill("repair", errors=f"- {error}")),
+    )
+
+
+@dataclass
+class _Loop:
+    """What the write-check-repair rounds have found so far."""
+
+    grammar_applied: bool
+    errors: list[str] = field(default_factory=list)
+    last_problem: str = ""
+    task: Task | None = None
+    rounds: int = 0
+    #: The last wrong answer and what was wrong with it, shown to the model next round.
+    previous: tuple[str, str] | None = None
+    timed_out: bool = False
+
+    def result(
+        self, attempts: list[FormulationAttempt], *, grammar: bool, **about: Any
+    ) -> FormulationResult:
+        """Return the stage's outcome; ``about`` are the result's descriptive fields."""
+        return FormulationResult(
+            ok=self.task is not None,
+            task=self.task,
+            problem_pddl=self.last_problem,
+            rounds=self.rounds,
+            errors=tuple(self.errors),
+            attempts=tuple(attempts),
+            grammar_used=grammar and self.grammar_applied,
+            time_limit_reached=self.timed_out,
+            **about,
+        )
+
+
+def _round(
+    loop: _Loop,
+    number: int,
+    request: LLMRequest,
+    model: LanguageModel,
+    problem_model: LanguageModel,
+    domain: Domain,
+    attempts: list[FormulationAttempt],
+    deadline: Deadline | None,
+) -> bool:
+    """Ask for a problem once and check it; return whether another round should follow."""
+    key = request_key(model.identity, request)
+    grammar = request.grammar is not None
+    try:
+        completion = problem_model.complete(request)
+    except ContextOverflowError as exc:
+        loop.errors.append(f"the prompt does not fit the model's context: {exc}")
+        attempts.append(
+            FormulationAttempt(number, "problem", key, "", "error", grammar, loop.errors[-1])
+        )
+        return False
+    sample = completion.samples[0]
+    if Fallback.NO_GRAMMAR in sample.fallbacks or Fallback.NO_GRAMMAR in completion.fallbacks:
+        loop.grammar_applied = False
+    loop.timed_out = sample.timed_out
+    text, error = (None, None) if loop.timed_out else extract_problem(sample.text)
+    if text is not None:
+        loop.last_problem = text
+        loop.task, error = check_problem(domain, text)
+    attempts.append(
+        FormulationAttempt(
+            round=number,
+            kind="problem",
+            request_key=key,
+            answer=sample.text,
+            finish_reason=sample.finish_reason.value,
+            grammar=grammar,
+            error=error,
+            prompt_tokens=completion.usage.prompt_tokens,
+            completion_tokens=completion.usage.completion_tokens,
+            wall_time_s=completion.usage.wall_time_s,
+        )
+    )
+    if loop.timed_out:  # by our deadline, or by one a wrapper of the model put on the call
+        loop.errors.append(_time_limit_error(deadline, attempts))
+        attempts[-1] = replace(attempts[-1], error=loop.errors[-1])
+        return False
+    if error is None:
+        return False
+    loop.errors.append(error)
+    loop.task = None
+    loop.previous = (sample.text.strip() or "(empty answer)", error)
+    return True
 
 
 def _time_limit_error(deadline: Deadline | None, attempts: list[FormulationAttempt]) -> str:

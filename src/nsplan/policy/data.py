@@ -33,12 +33,9 @@ both are counted (``Skipped``).
 
 from __future__ import annotations
 
-import hashlib
-import json
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from nsplan.domains import get_domain
 from nsplan.errors import ConfigError
@@ -47,15 +44,14 @@ from nsplan.mcts.sampling import plan_prompt
 from nsplan.model import Plan, Task, content_hash, problem_hash, validate
 from nsplan.planners import Budget, Planner, PlanResult, make_planner
 from nsplan.planners.search import BreadthFirstSearch
-
-if TYPE_CHECKING:
-    from nsplan.policy.heldout import HeldOut
+from nsplan.policy.example_file import TrainingExample, read_examples, write_examples
 
 __all__ = [
     "POLICY_PROMPT",
     "SUBPROBLEM_TIME_S",
     "TASKS",
     "TRAIN_SEED_BASE",
+    "HoldsContent",
     "ProblemExamples",
     "Skipped",
     "TrainingExample",
@@ -84,57 +80,16 @@ _WHOLE_MAX_N = 3
 _FD_TIME_S = 5.0
 
 
-@dataclass(frozen=True, slots=True)
-class TrainingExample:
-    """One prompt and the reply the policy should give, with where it came from.
+class HoldsContent(Protocol):
+    """What training must leave out, by content hash (``nsplan.policy.heldout.HeldOut``).
 
-    ``content`` is the content hash of the (sub-)problem the example is about, so a training
-    set can be checked against held-out problems; ``""`` in files written before it existed.
+    A protocol, so that the data generation, which ``heldout`` builds on, does not import it
+    back.
     """
 
-    task: str
-    domain: str
-    n: int
-    seed: int
-    index: int
-    part: int
-    messages: tuple[ChatMessage, ...]
-    target: str
-    content: str = ""
-
-    @property
-    def key(self) -> str:
-        """Return a short stable identity (domain, size, seed, index, task, part)."""
-        return f"{self.domain}/n{self.n}/s{self.seed}/i{self.index}/{self.task}/{self.part}"
-
-    def to_record(self) -> dict[str, Any]:
-        """Return the JSON form (one line of ``examples.jsonl``)."""
-        return {
-            "task": self.task,
-            "domain": self.domain,
-            "n": self.n,
-            "seed": self.seed,
-            "index": self.index,
-            "part": self.part,
-            "messages": [{"role": m.role, "content": m.content} for m in self.messages],
-            "target": self.target,
-            "content": self.content,
-        }
-
-    @classmethod
-    def from_record(cls, data: dict[str, Any]) -> TrainingExample:
-        """Read the form ``to_record`` writes."""
-        return cls(
-            task=str(data["task"]),
-            domain=str(data["domain"]),
-            n=int(data["n"]),
-            seed=int(data["seed"]),
-            index=int(data["index"]),
-            part=int(data["part"]),
-            messages=tuple(ChatMessage(m["role"], m["content"]) for m in data["messages"]),
-            target=str(data["target"]),
-            content=str(data.get("content", "")),
-        )
+    def holds_content(self, digest: str) -> bool:
+        """Tell whether a (state, goal) pair with this hash is held out."""
+        ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,7 +186,7 @@ def problem_examples(
     index: int,
     tasks: Sequence[str] = TASKS,
     *,
-    heldout: HeldOut | None,
+    heldout: HoldsContent | None,
     time_s: float = SUBPROBLEM_TIME_S,
 ) -> ProblemExamples:
     """Make the training examples of one generated problem, leaving out what is held out.
@@ -242,7 +197,8 @@ def problem_examples(
     from nsplan.decomposition.agenda import AgendaDecomposer
     from nsplan.decomposition.examples import decomposition_example
     from nsplan.decomposition.llm import decomposition_prompt
-    from nsplan.formulation.formulate import formulation_example, formulation_messages
+    from nsplan.formulation import formulation_example
+    from nsplan.formulation.formulate import formulation_messages
     from nsplan.pddl import parse_problem
 
     unknown = sorted(set(tasks) - set(TASKS))
@@ -345,13 +301,13 @@ def training_items(
     return items
 
 
-def _examples_of(item: Item, heldout: HeldOut | None) -> ProblemExamples:
+def _examples_of(item: Item, heldout: HoldsContent | None) -> ProblemExamples:
     name, n, seed, index, tasks = item
     return problem_examples(name, n, seed, index, tasks, heldout=heldout)
 
 
 def generate_problem_examples(
-    items: Sequence[Item], heldout: HeldOut | None, jobs: int = 1
+    items: Sequence[Item], heldout: HoldsContent | None, jobs: int = 1
 ) -> Iterator[ProblemExamples]:
     """Yield each item's examples and skips, in item order, made by ``jobs`` processes."""
     if jobs <= 1:
@@ -367,44 +323,8 @@ def generate_problem_examples(
 
 
 def generate_examples(
-    items: Sequence[Item], heldout: HeldOut | None, jobs: int = 1
+    items: Sequence[Item], heldout: HoldsContent | None, jobs: int = 1
 ) -> Iterator[TrainingExample]:
     """Yield the examples of ``items`` in item order (``generate_problem_examples``)."""
     for made in generate_problem_examples(items, heldout, jobs):
         yield from made.examples
-
-
-def write_examples(path: Path, examples: Iterable[TrainingExample]) -> tuple[int, str]:
-    """Write examples as JSON lines (atomically); return their count and SHA-256."""
-    digest = hashlib.sha256()
-    tmp = path.with_name(path.name + ".part")
-    count = 0
-    try:
-        with tmp.open("w", encoding="utf-8") as fh:
-            for ex in examples:
-                line = json.dumps(ex.to_record(), sort_keys=True) + "\n"
-                digest.update(line.encode())
-                fh.write(line)
-                count += 1
-    except BaseException:  # an error or Ctrl-C leaves no half-written file behind
-        tmp.unlink(missing_ok=True)
-        raise
-    tmp.replace(path)
-    return count, digest.hexdigest()
-
-
-def read_examples(path: Path) -> list[TrainingExample]:
-    """Read what ``write_examples`` wrote."""
-    try:
-        lines = path.read_text("utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read training examples {path}: {exc}") from exc
-    out = []
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            out.append(TrainingExample.from_record(json.loads(line)))
-        except (ValueError, KeyError, TypeError) as exc:
-            raise ConfigError(f"{path}:{number}: not a training example ({exc})") from None
-    return out
