@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from nsplan import __version__
 from nsplan.bench.config import WorkItem
+from nsplan.bench.record import RunRecord, Usage
 from nsplan.llm import UsageLedger, WatchedModel
 
 if TYPE_CHECKING:
@@ -32,14 +32,6 @@ if TYPE_CHECKING:
     from nsplan.planners import Planner
 
 __all__ = ["WorkContext", "failure_record", "run_item"]
-
-#: Stage-time keys of a pipeline PlanResult's stats, and their names in records.
-_STAGE_STATS = {
-    "time_formulation_s": "formulation",
-    "time_decomposition_s": "decomposition",
-    "time_planning_s": "planning",
-}
-_SOLVED_BY = ("model", "symbolic", "fallback", "resplit")
 
 
 @dataclass
@@ -98,27 +90,6 @@ class WorkContext:
         return self._planners[label]
 
 
-def _base(item: WorkItem) -> dict[str, Any]:
-    return {
-        "key": item.key,
-        "domain": item.domain,
-        "n": item.n,
-        "index": item.index,
-        "seed": item.seed,
-        "problem": f"{item.domain}-n{item.n:02d}-s{item.seed}-i{item.index:03d}",
-        "method": item.method.label,
-        "method_name": item.method.name,
-        "params": dict(item.method.raw),
-        "llm": item.llm,
-        "llm_adapter": item.llm_adapter,
-        "llm_identity": None,
-        "time_limit_s": item.time_limit_s,
-        "memory_mb": item.memory_mb,
-        "nsplan_version": __version__,
-        "config_hash": item.config_hash,
-    }
-
-
 def _problem_hash(item: WorkItem) -> str | None:
     """Hash the item's problem (a few ms), so that a lost run still names what it planned."""
     from nsplan.bench.problems import generated_problem_hash
@@ -133,40 +104,14 @@ def failure_record(
     item: WorkItem, stage: str, reason: str, status: str, time_total_s: float
 ) -> dict[str, Any]:
     """Return the record of an item that produced no plan (timeout, crash, error)."""
-    resolved = item.method
-    return {
-        **_base(item),
-        "method_params": dict(item.method.params),
-        "plans_with_model": resolved.plans_with_model,
-        "problem_hash": _problem_hash(item),
-        "success": False,
-        # Neither for a method that does not plan with the model (as in run_item's records).
-        "pure_success": False if resolved.plans_with_model else None,
-        "assisted_success": False if resolved.plans_with_model else None,
-        "status": status,
-        "failure_stage": stage,
-        "failure_reason": reason,
-        "plan_length": None,
-        "plan_cost": None,
-        "optimal_length": None,
-        "time_total_s": time_total_s,
-        "time_stages": {"formulation": None, "decomposition": None, "planning": None},
-        "time_validation_s": None,
-        "planner_wall_s": None,
-        "subgoals": None,
-        "solved_by": None,
-        "llm_calls": None,
-        "prompt_tokens": None,
-        "completion_tokens": None,
-        "llm_time_s": None,
-        "llm_stages": None,
-        "fallback": None,
-        "plan": None,
-    }
+    lost = RunRecord.lost(
+        item, stage, reason, status, time_total_s, problem_hash=_problem_hash(item)
+    )
+    return lost.to_record()
 
 
-def _usage_delta(before: dict[str, StageUsage], after: dict[str, StageUsage]) -> dict[str, Any]:
-    """Return what a run booked to the ledger: per stage and in total."""
+def _usage_delta(before: dict[str, StageUsage], after: dict[str, StageUsage]) -> Usage:
+    """Return what a run booked to the worker's ledger: per stage and in total."""
     stages: dict[str, dict[str, Any]] = {}
     for name, now in after.items():
         was = before.get(name)
@@ -181,17 +126,13 @@ def _usage_delta(before: dict[str, StageUsage], after: dict[str, StageUsage]) ->
             "completion_tokens": now.completion_tokens - (was.completion_tokens if was else 0),
             "wall_time_s": now.wall_time_s - (was.wall_time_s if was else 0.0),
         }
-
-    def total(key: str) -> Any:
-        return sum(v[key] for v in stages.values())
-
-    return {
-        "llm_calls": total("calls"),
-        "prompt_tokens": total("prompt_tokens"),
-        "completion_tokens": total("completion_tokens"),
-        "llm_time_s": float(total("wall_time_s")),
-        "llm_stages": stages,
-    }
+    return Usage(
+        calls=sum(v["calls"] for v in stages.values()),
+        prompt_tokens=sum(v["prompt_tokens"] for v in stages.values()),
+        completion_tokens=sum(v["completion_tokens"] for v in stages.values()),
+        time_s=float(sum(v["wall_time_s"] for v in stages.values())),
+        stages=stages,
+    )
 
 
 def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
@@ -213,68 +154,33 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         planner = ctx.planner(item)
         model = ctx.model(item)
         identity = model.identity.to_record() if model is not None else None
-        budget = Budget(time_s=item.time_limit_s, memory_mb=item.memory_mb)
         ctx.set_deadline(item.time_limit_s)
         try:
-            result = planner.solve(task, budget)
+            result = planner.solve(task, Budget(time_s=item.time_limit_s, memory_mb=item.memory_mb))
         finally:
             ctx.set_deadline(None)
     except Exception as exc:  # a record says what went wrong; the sweep goes on
-        tail = traceback.format_exc(limit=-4)
-        record = failure_record(
-            item, "error", f"{type(exc).__name__}: {exc}", "error", ctx.clock() - start
-        )
-        record["traceback"] = tail
-        record.update(_usage_delta(usage_before, dict(ctx.ledger.stages())))
-        record["llm_identity"] = identity
-        record["problem_hash"] = digest or record["problem_hash"]
-        return record
+        return RunRecord.lost(
+            item,
+            "error",
+            f"{type(exc).__name__}: {exc}",
+            "error",
+            ctx.clock() - start,
+            problem_hash=digest or _problem_hash(item),
+            llm_identity=identity,
+            usage=_usage_delta(usage_before, dict(ctx.ledger.stages())),
+            traceback=traceback.format_exc(limit=-4),
+        ).to_record()
     v_start = ctx.clock()
     report = validate(task, result.plan) if result.plan is not None else None
     v_time = ctx.clock() - v_start
-    success = report is not None and report.valid
-    details = dict(result.details)
-    stage = details.get("failure_stage")
-    reason = details.get("failure_reason") or result.message
-    if result.plan is None:
-        stage = stage or "planning"
-        reason = reason or result.status.value
-    elif not success:
-        stage, reason = "validation", report.describe() if report else "no plan"
-    stats = dict(result.stats)
-    fallback = details.get("fallback")
-    solved_by = details.get("solved_by")
-    model_plans = item.method.plans_with_model
-    pure = bool(success and result.by_model) if model_plans else None
-    record = {
-        **_base(item),
-        "llm_identity": identity,
-        "method_params": dict(item.method.params),
-        "plans_with_model": model_plans,
-        "problem_hash": digest,
-        "success": success,
-        "pure_success": pure,
-        "assisted_success": bool(success and not pure) if model_plans else None,
-        "status": result.status.value,
-        "failure_stage": None if success else stage,
-        "failure_reason": None if success else str(reason),
-        "plan_length": len(result.plan) if result.plan is not None else None,
-        "plan_cost": report.cost if success and report is not None else None,
-        "optimal_length": len(result.plan)
-        if success and result.plan is not None and result.status.value == "solved-optimal"
-        else None,
-        "time_total_s": ctx.clock() - start,
-        "time_stages": {name: stats.get(key) for key, name in _STAGE_STATS.items()},
-        "time_validation_s": v_time,
-        "planner_wall_s": result.wall_time_s,
-        "subgoals": stats.get("subgoals"),
-        "solved_by": {k: int(solved_by.get(k, 0)) for k in _SOLVED_BY}
-        if isinstance(solved_by, dict)
-        else None,
-        **_usage_delta(usage_before, dict(ctx.ledger.stages())),
-        "fallback": fallback,
-        "plan": [str(s) for s in result.plan] if result.plan is not None else None,
-    }
-    if record["time_stages"]["planning"] is None and not stats.get("subgoals"):
-        record["time_stages"]["planning"] = result.wall_time_s
-    return record
+    return RunRecord.of_result(
+        item,
+        result,
+        report,
+        time_total_s=ctx.clock() - start,
+        time_validation_s=v_time,
+        problem_hash=digest,
+        llm_identity=identity,
+        usage=_usage_delta(usage_before, dict(ctx.ledger.stages())),
+    ).to_record()
