@@ -6,7 +6,7 @@ backend detects both (from the server's error or from what the reply lacks), fal
 request per sample and to samples without tokens, remembers that for later calls, and records
 it in ``Completion.fallbacks`` so that results say how their weights were obtained.
 Retries and the mapping of HTTP errors live in ``openai_errors``, the configuration in
-``openai_config`` (its names are importable from here too).
+``openai_config`` (``OpenAIConfig`` is importable from here too).
 """
 
 from __future__ import annotations
@@ -25,15 +25,7 @@ from nsplan.errors import (
     LLMResponseError,
 )
 from nsplan.llm._reply import build_sample, reply_choices, reply_usage
-from nsplan.llm.openai_config import (
-    DEFAULT_CONNECT_TIMEOUT_S,
-    DEFAULT_OPENAI_BASE_URL,
-    DEFAULT_RETRIES,
-    DEFAULT_TIMEOUT_S,
-    DEFAULT_TOTAL_TIMEOUT_S,
-    GRAMMAR_FIELDS,
-    OpenAIConfig,
-)
+from nsplan.llm.openai_config import GRAMMAR_FIELDS, OpenAIConfig
 from nsplan.llm.openai_errors import Refused, RetryPolicy, with_retries
 from nsplan.llm.types import (
     ChatMessage,
@@ -48,16 +40,7 @@ from nsplan.llm.types import (
     sample_seed,
 )
 
-__all__ = [
-    "DEFAULT_CONNECT_TIMEOUT_S",
-    "DEFAULT_OPENAI_BASE_URL",
-    "DEFAULT_RETRIES",
-    "DEFAULT_TIMEOUT_S",
-    "DEFAULT_TOTAL_TIMEOUT_S",
-    "GRAMMAR_FIELDS",
-    "OpenAICompatModel",
-    "OpenAIConfig",
-]
+__all__ = ["OpenAICompatModel", "OpenAIConfig"]
 
 _CONTEXT_KEYS = ("max_model_len", "context_length", "context_window", "max_context_length")
 

@@ -257,9 +257,14 @@ def _make_gguf(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
 
 
 def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
-    from nsplan.llm import openai_config as oa
     from nsplan.llm.openai_compat import OpenAICompatModel
-    from nsplan.llm.openai_config import OpenAIConfig
+    from nsplan.llm.openai_config import (
+        DEFAULT_CONNECT_TIMEOUT_S,
+        DEFAULT_RETRIES,
+        DEFAULT_TIMEOUT_S,
+        DEFAULT_TOTAL_TIMEOUT_S,
+        OpenAIConfig,
+    )
 
     key_env = spec.get("api_key_env") or "OPENAI_API_KEY"
     base_url = ctx.base_url or spec.get("base_url") or ctx.env.get("OPENAI_BASE_URL") or None
@@ -269,10 +274,10 @@ def _make_openai(spec: LLMSpec, ctx: BuildContext) -> LanguageModel:
             model=spec.target or "",
             base_url=base_url,
             api_key=ctx.env.get(key_env) or None,
-            timeout_s=spec.get_float("timeout", oa.DEFAULT_TIMEOUT_S),
-            connect_timeout_s=spec.get_float("connect_timeout", oa.DEFAULT_CONNECT_TIMEOUT_S),
-            total_timeout_s=spec.get_float("total_timeout", oa.DEFAULT_TOTAL_TIMEOUT_S),
-            max_retries=spec.get_int("retries", oa.DEFAULT_RETRIES),
+            timeout_s=spec.get_float("timeout", DEFAULT_TIMEOUT_S),
+            connect_timeout_s=spec.get_float("connect_timeout", DEFAULT_CONNECT_TIMEOUT_S),
+            total_timeout_s=spec.get_float("total_timeout", DEFAULT_TOTAL_TIMEOUT_S),
+            max_retries=spec.get_int("retries", DEFAULT_RETRIES),
             context_size=context if context > 0 else None,
             probe=spec.get_bool("probe", False),
             grammar=spec.get("grammar") or "none",

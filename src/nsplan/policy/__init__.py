@@ -19,7 +19,7 @@ _WHERE = {
     "TRAIN_SEED_BASE": "data",
     "ProblemExamples": "data",
     "Skipped": "data",
-    "TrainingExample": "data",
+    "TrainingExample": "example_file",
     "generate_examples": "data",
     "generate_problem_examples": "data",
     "problem_examples": "data",

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from nsplan.errors import ConfigError
-from nsplan.policy.data import TrainingExample, read_examples
+from nsplan.policy.example_file import TrainingExample, read_examples
 
 __all__ = ["TOKENS_PER_HOUR", "TrainConfig", "TrainResult", "load_base_model", "train"]
 
@@ -183,8 +183,7 @@ def train(
     ``progress(tokens_done, tokens_total, loss, tokens_per_s)`` is called after each step.
     """
     import torch
-    from peft import LoraConfig, get_peft_model, set_peft_model_state_dict
-    from safetensors.torch import load_file
+    from peft import LoraConfig, get_peft_model
 
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -208,18 +207,7 @@ def train(
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=0.0)
     ckpt = cfg.out / "checkpoint"
-    state_file = ckpt / "state.json"
-    step = done = 0
-    loss_ema = float("nan")
-    if state_file.exists():
-        state = json.loads(state_file.read_text())
-        if state["config"] != _comparable(cfg):
-            raise ConfigError(
-                f"{ckpt} was trained with another configuration; use another --out or delete it"
-            )
-        set_peft_model_state_dict(model, load_file(str(ckpt / "adapter_model.safetensors")))
-        opt.load_state_dict(torch.load(ckpt / "optimizer.pt", weights_only=True))
-        step, done, loss_ema = state["step"], state["tokens"], state["loss"]
+    step, done, loss_ema = _resume(model, opt, cfg, ckpt)
     resumed = step
     batches = _batches(_stream(lengths, tasks, cfg.mix, cfg.seed), lengths, cfg.batch_tokens)
     for _ in range(step):  # the stream is a pure function of the seed: skip what was trained
@@ -229,15 +217,7 @@ def train(
     trained_here = 0
     while done < cfg.tokens:
         batch = next(batches)
-        width = max(lengths[i] for i in batch)
-        ids = torch.full((len(batch), width), tok.pad_token_id or 0, dtype=torch.long)
-        labels = torch.full((len(batch), width), _IGNORE, dtype=torch.long)
-        mask = torch.zeros((len(batch), width), dtype=torch.long)
-        for row, i in enumerate(batch):
-            seq, reply_at = encoded[i]
-            ids[row, : len(seq)] = torch.tensor(seq)
-            labels[row, reply_at : len(seq)] = torch.tensor(seq[reply_at:])
-            mask[row, : len(seq)] = 1
+        ids, labels, mask = _tensors([encoded[i] for i in batch], tok.pad_token_id or 0)
         for group in opt.param_groups:
             group["lr"] = _lr(cfg, step, done)
         out = model(input_ids=ids, attention_mask=mask, labels=labels)
@@ -259,6 +239,43 @@ def train(
             last_save = now
     _save(model, opt, ckpt, cfg, step, done, loss_ema)
     return TrainResult(done, step, loss_ema, clock() - start, ckpt, resumed)
+
+
+def _resume(model: Any, opt: Any, cfg: TrainConfig, ckpt: Path) -> tuple[int, int, float]:
+    """Load ``ckpt`` into the model and optimiser if it exists; return step, tokens, loss.
+
+    A checkpoint of another configuration is refused: resuming it would train a mixture.
+    """
+    import torch
+    from peft import set_peft_model_state_dict
+    from safetensors.torch import load_file
+
+    state_file = ckpt / "state.json"
+    if not state_file.exists():
+        return 0, 0, float("nan")
+    state = json.loads(state_file.read_text())
+    if state["config"] != _comparable(cfg):
+        raise ConfigError(
+            f"{ckpt} was trained with another configuration; use another --out or delete it"
+        )
+    set_peft_model_state_dict(model, load_file(str(ckpt / "adapter_model.safetensors")))
+    opt.load_state_dict(torch.load(ckpt / "optimizer.pt", weights_only=True))
+    return int(state["step"]), int(state["tokens"]), float(state["loss"])
+
+
+def _tensors(rows: Sequence[tuple[list[int], int]], pad_id: int) -> tuple[Any, Any, Any]:
+    """Pad a batch of (ids, reply start) into input ids, labels (the reply only) and mask."""
+    import torch
+
+    width = max(len(seq) for seq, _ in rows)
+    ids = torch.full((len(rows), width), pad_id, dtype=torch.long)
+    labels = torch.full((len(rows), width), _IGNORE, dtype=torch.long)
+    mask = torch.zeros((len(rows), width), dtype=torch.long)
+    for row, (seq, reply_at) in enumerate(rows):
+        ids[row, : len(seq)] = torch.tensor(seq)
+        labels[row, reply_at : len(seq)] = torch.tensor(seq[reply_at:])
+        mask[row, : len(seq)] = 1
+    return ids, labels, mask
 
 
 def _comparable(cfg: TrainConfig) -> dict[str, Any]:
