@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any, TextIO
 
 from nsplan.planners import PlanResult
+from nsplan.planners.base import SolvedBy
 
 __all__ = ["print_summary"]
 
@@ -32,11 +33,11 @@ def print_summary(
         if result.by_model:
             print("  pure: every action came from the model", file=out)
         else:
-            by = d.get("solved_by") or {}
+            by = result.solved_by or SolvedBy()
             print(
                 "  assisted, not pure: "
-                f"{by.get('fallback', 0)} sub-plan(s) by a symbolic fallback, "
-                f"{by.get('resplit', 0)} subgoal(s) re-split, {by.get('model', 0)} by the model",
+                f"{by.fallback} sub-plan(s) by a symbolic fallback, "
+                f"{by.resplit} subgoal(s) re-split, {by.model} by the model",
                 file=out,
             )
     if s:
@@ -56,12 +57,11 @@ def print_summary(
                 file=out,
             )
     _model_errors(d.get("model_errors") or [], s, result, out, plans_with_model, model_name)
-    if d.get("fallback"):
-        print(f"  fallback: {d['fallback']}", file=out)
+    if result.fallback:
+        print(f"  fallback: {result.fallback}", file=out)
     if result.plan is None:
-        reason = d.get("failure_reason") or result.message
         # A planner without stages (CoT) failed at planning: its plan did not validate.
-        print(f"  failed stage: {d.get('failure_stage') or 'planning'}: {reason}", file=out)
+        print(f"  failed stage: {result.failure_stage}: {result.failure_reason}", file=out)
 
 
 def _model_errors(
