@@ -98,7 +98,7 @@ def test_adapter_changes_the_models_log_probabilities(spec: str) -> None:
 
 
 def _applicable(spec: str, subs: list[tuple[object, object]], examples: bool) -> tuple[int, int]:
-    from nsplan.decomposition.examples import planning_examples
+    from nsplan.mcts import planning_examples
 
     model = make_model(spec)
     accepted = checked = 0

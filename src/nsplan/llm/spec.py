@@ -19,7 +19,7 @@ request to test n and log-probabilities; off because it is billed); ``grammar=ll
     hf:/models/SmolLM2-360M-Instruct?device=cuda&dtype=bfloat16
 
 ``embedded`` and ``gguf:`` take ``threads=N`` or ``threads=auto`` (the default: one thread on
-two cores or fewer, else the idle cores by the load average; see ``nsplan.llm.embedded``).
+two cores or fewer, else the idle cores by the load average; see ``nsplan.llm.embedded_config``).
 ``embedded`` loads the shipped planning policy, a LoRA adapter trained by ``nsplan policy
 train`` and read by ``nsplan.llm.adapter``; ``adapter=none`` runs the base model,
 ``adapter=DIR`` another adapter folder, ``adapter=FILE.gguf`` any GGUF LoRA file (``gguf:``
@@ -196,7 +196,7 @@ def _threads(spec: LLMSpec) -> int:
     """Resolve the ``threads`` option: a number as given, else ``auto`` (the default).
 
     ``auto`` reads the cores this process may use and the load average now, when the model
-    is built (see ``nsplan.llm.embedded.auto_threads``).
+    is built (see ``nsplan.llm.embedded_config.auto_threads``).
     """
     if (spec.get("threads") or "auto") != "auto":
         return spec.get_int("threads", 1)
