@@ -10,7 +10,7 @@ from nsplan.llm import UsageLedger
 from nsplan.model import validate
 from nsplan.pipeline import NeuroSymbolicPlanner
 from nsplan.planners import Budget
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 from pipeline_support import ScriptedModel, generated
 
 

@@ -36,7 +36,7 @@ from nsplan.model import Literal, State, Task
 from nsplan.pipeline.methods import make_method
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
 from nsplan.planners import Budget
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 from pipeline_support import generated
 
 # Imported before the runs: the openai SDK's first import takes seconds on a loaded machine

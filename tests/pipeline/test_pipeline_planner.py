@@ -11,7 +11,7 @@ from nsplan.model import validate
 from nsplan.pddl import load_task
 from nsplan.pipeline import STATS_KEYS, NeuroSymbolicPlanner, make_method
 from nsplan.planners import Budget, Status
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"

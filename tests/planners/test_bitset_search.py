@@ -9,7 +9,7 @@ import pytest
 from nsplan.model import Literal, validate
 from nsplan.pddl import load_task
 from nsplan.planners import BreadthFirstSearch, Budget, Status
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"

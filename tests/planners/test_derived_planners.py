@@ -16,7 +16,7 @@ from nsplan.planners import (
     Planner,
     Status,
 )
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 from support import DATA
 
 DERIVED = DATA / "derived"

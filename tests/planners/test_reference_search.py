@@ -12,6 +12,7 @@ from nsplan.errors import ConfigError
 from nsplan.model import Task, validate
 from nsplan.pddl import load_task
 from nsplan.planners import (
+    BitsetTask,
     BreadthFirstSearch,
     Budget,
     FFHeuristic,
@@ -101,15 +102,16 @@ def test_ff_heuristic_values() -> None:
     """h is 0 in goal states, infinite where the goal is relaxed-unreachable, and never 0
     in a non-goal state along a plan."""
     task = shared_task("blocksworld", "p01.pddl")
-    h = FFHeuristic(task)
+    bt = BitsetTask(task)
+    h = FFHeuristic(bt)
     result = BreadthFirstSearch().solve(task, Budget(10.0))
     assert result.plan is not None
     state = task.init
     for step in result.plan:
-        assert h(state) >= 1
+        assert h(bt.mask(state)) >= 1
         state = task.ground(step.name, step.args).apply(state)
-    assert task.is_goal(state) and h(state) == 0
-    stuck = blocks_task("unsolvable-unreachable.pddl")
+    assert task.is_goal(state) and h(bt.mask(state)) == 0
+    stuck = BitsetTask(blocks_task("unsolvable-unreachable.pddl"))
     assert FFHeuristic(stuck)(stuck.init) == float("inf")
 
 

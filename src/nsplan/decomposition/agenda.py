@@ -28,7 +28,8 @@ from nsplan.decomposition.base import Decomposition, cumulative, finish_subgoals
 from nsplan.errors import ConfigError
 from nsplan.model.graph import strongly_connected_components
 from nsplan.planners.base import Budget
-from nsplan.planners.bitset import BitsetTask, WeightedAStar
+from nsplan.planners.bitset import BitsetTask
+from nsplan.planners.search import WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.model import Literal, State, Task

@@ -157,7 +157,7 @@ def build_example(
     Raises ConfigError if no example can be built (the walk changes nothing, or the search
     cannot solve the walked problem in its small budget).
     """
-    from nsplan.planners.bitset import WeightedAStar
+    from nsplan.planners.search import WeightedAStar
 
     start = _walk(task, task.init, walk, rng)
     end = _walk(task, start, walk, rng)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 from nsplan.errors import ConfigError
 from nsplan.planners.base import Budget, PlanResult, Status
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.model import Task

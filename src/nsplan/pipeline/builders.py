@@ -20,7 +20,7 @@ from nsplan.mcts.planner import MODEL_SHARE
 from nsplan.pipeline.auto import AutoPlanner
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
 from nsplan.planners import Budget, PlanResult, make_planner
-from nsplan.planners.bitset import WeightedAStar
+from nsplan.planners.search import WeightedAStar
 
 if TYPE_CHECKING:
     from nsplan.llm import LanguageModel, UsageLedger

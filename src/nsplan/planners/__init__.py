@@ -1,7 +1,8 @@
 """Planners behind one interface: ``solve(task, budget) -> PlanResult``.
 
-Fast Downward (an external process) and two pure-Python reference searches, built by name
-through an explicit registry, plus the sub-problem solver the subgoal planner calls::
+Fast Downward (an external process) and the in-process searches (one best-first loop over
+bitset states: breadth-first, greedy and weighted A*), built by name through an explicit
+registry, plus the sub-problem solver the subgoal planner calls::
 
     planner = make_planner("fd", alias="lama-first")
     result = planner.solve(task, Budget(time_s=10.0, memory_mb=2048))
@@ -18,16 +19,19 @@ from nsplan.planners.base import (
     UsageMark,
     UsageSource,
 )
+from nsplan.planners.bitset import BitsetTask
 from nsplan.planners.fast_downward import CONFIGS as FD_CONFIGS
 from nsplan.planners.fast_downward import FastDownward
+from nsplan.planners.heuristics import FFHeuristic
 from nsplan.planners.locate import locate_fast_downward
 from nsplan.planners.registry import PLANNERS, make_planner
-from nsplan.planners.search import BreadthFirstSearch, FFHeuristic, GreedyBestFirstSearch
+from nsplan.planners.search import BreadthFirstSearch, GreedyBestFirstSearch, WeightedAStar
 from nsplan.planners.subproblem import make_subtask, solve_subproblem
 
 __all__ = [
     "FD_CONFIGS",
     "PLANNERS",
+    "BitsetTask",
     "BreadthFirstSearch",
     "Budget",
     "FFHeuristic",
@@ -38,6 +42,7 @@ __all__ = [
     "Planner",
     "SolvedBy",
     "Status",
+    "WeightedAStar",
     "UsageMark",
     "UsageSource",
     "locate_fast_downward",

@@ -1,16 +1,30 @@
-"""Pure-Python reference planners over nsplan's own grounded model.
+"""In-process planners: one best-first loop over bitset states, the ordering passed in.
 
-Breadth-first search and greedy best-first search with the FF heuristic. They are small
-and slow on purpose: a test oracle (breadth-first plans are shortest, so they check the
-optimal configurations of Fast Downward) and a fallback for small tasks where the Fast
-Downward binary is unavailable.
+Breadth-first search, greedy best-first search and weighted A* differ only in how the open
+list is ordered and when states are evaluated (pyperplan's ``astar_search`` with its
+``make_open_entry``), so they are one loop (``best_first``) and an ``Ordering`` each:
 
-Both search ``task.ground_all()``, which holds every action reachable in the delete
-relaxation, so running out of states is a proof that the goal is unreachable: both report
-``UNSOLVABLE`` then (greedy search prunes only states whose relaxed goal distance is
-infinite, which are dead ends in the real task too). The budget's time is checked once per
-expansion against an injected clock; the memory limit cannot be enforced in-process, so
-``max_states`` caps the number of stored states instead and reports ``OUT_OF_MEMORY``.
+- ``BREADTH_FIRST``: by depth, first in first out, goal test at generation: shortest plans,
+  optimal when every action costs the same. The test oracle for Fast Downward's optimal
+  configurations, and the policy data's teacher.
+- ``GREEDY``: lazy greedy best-first search with h_FF and FF's helpful actions in a second,
+  alternating open list, as in LAMA. A successor enters the open lists with its *parent's*
+  heuristic value and is evaluated only when popped, so h_FF runs once per expanded state
+  rather than once per generated one (successors outnumber expansions ten to one on the
+  sub-problems of a decomposed task, what the pipeline uses it for).
+- ``weighted(w)``: eager weighted A* (``f = g + w * h_FF``, ties by lower h), reopening a
+  state reached more cheaply: slower than greedy search, with shorter plans.
+
+Every search runs on ``task.ground_all()``, which holds every action reachable in the
+delete relaxation, so running out of states proves the goal unreachable (``UNSOLVABLE``;
+only states with an infinite relaxed distance are pruned, and those are dead ends). The
+time budget is checked once per expansion against an injected clock; the memory limit
+cannot be enforced in-process, so ``max_states`` caps stored states (``OUT_OF_MEMORY``).
+
+``WeightedAStar`` is the pipeline's sub-problem search: it refuses (``UNSUPPORTED``, at
+once) a task that is not mask-exact (see ``nsplan.planners.bitset``), since each state then
+costs a decoding and an axiom fixpoint in Python and Fast Downward, its caller's fallback,
+handles such tasks natively; ``BreadthFirstSearch`` and ``GreedyBestFirstSearch`` search them.
 """
 
 from __future__ import annotations
@@ -18,49 +32,250 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from nsplan.errors import ConfigError
-from nsplan.model import GroundAction, Plan, PlanStep, State
+from nsplan.model import Plan, PlanStep
 from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.planners.bitset import BitsetTask
+from nsplan.planners.heuristics import FFHeuristic
 
 if TYPE_CHECKING:
     from nsplan.model import Task
-    from nsplan.model.grounding import SuccessorGenerator
+
+__all__ = [
+    "BREADTH_FIRST",
+    "GREEDY",
+    "BreadthFirstSearch",
+    "GreedyBestFirstSearch",
+    "Ordering",
+    "WeightedAStar",
+    "best_first",
+    "weighted",
+]
 
 _INF = float("inf")
-_Parents = dict[State, tuple[State, GroundAction] | None]
+_Outcome = tuple[Status, Plan | None, str]
+#: Open-list entry: (key, tie-break, insertion count, state, parent, action index).
+_Entry = tuple[float, float, int, int, int, int]
 
 
-class _StateSearch:
-    """Shared set-up of the two searches: clock, deadline, limits and result building."""
+@dataclass(frozen=True, slots=True)
+class Ordering:
+    """How the one loop orders its open list (key ``g_weight * g + h_weight * h``) and evaluates.
+
+    ``lazy`` evaluates a state when it is popped (its parent's h as its key), else when it is
+    generated; ``preferred`` alternates with a second list of helpful-action successors;
+    ``reopen`` expands a state again when it is reached more cheaply.
+    """
+
+    g_weight: float
+    h_weight: float
+    lazy: bool = False
+    preferred: bool = False
+    reopen: bool = False
+
+    @property
+    def informed(self) -> bool:
+        """Tell whether the ordering needs a heuristic."""
+        return self.h_weight > 0 or self.preferred
+
+
+BREADTH_FIRST = Ordering(1.0, 0.0)
+GREEDY = Ordering(0.0, 1.0, lazy=True, preferred=True)
+
+
+def weighted(weight: float) -> Ordering:
+    """Return weighted A*'s ordering; ``weight = inf`` is greedy search (``GREEDY``)."""
+    return GREEDY if weight == _INF else Ordering(1.0, weight, reopen=True)
+
+
+def best_first(
+    bt: BitsetTask,
+    order: Ordering,
+    *,
+    deadline: float,
+    clock: Callable[[], float],
+    max_states: int | None,
+    stats: dict[str, int | float],
+) -> _Outcome:
+    """Search ``bt`` in ``order`` until a goal, exhaustion, the deadline or ``max_states``."""
+    return _Loop(bt, order, FFHeuristic(bt) if order.informed else None, stats).run(
+        deadline, clock, max_states
+    )
+
+
+class _Loop:
+    """The open lists, parent links and counters of one run of the best-first loop."""
+
+    def __init__(
+        self,
+        bt: BitsetTask,
+        order: Ordering,
+        heuristic: FFHeuristic | None,
+        stats: dict[str, int | float],
+    ) -> None:
+        self.bt, self.order, self.heuristic, self.stats = bt, order, heuristic, stats
+        # State -> (parent, action index, g); the initial state's action index is -1.
+        self.parent: dict[int, tuple[int, int, int]] = {bt.init: (bt.init, -1, 0)}
+        self.main: list[_Entry] = []
+        self.preferred: list[_Entry] = []
+        self.closed: set[int] = set()
+        self.tie = itertools.count()  # first in, first out among equal keys: reproducible
+        self.expanded = self.generated = self.evaluated = 0
+
+    def evaluate(self, state: int) -> tuple[float, tuple[int, ...]]:
+        if self.heuristic is None:
+            return 0.0, ()
+        self.evaluated += 1
+        return self.heuristic.evaluate(state)
+
+    def run(self, deadline: float, clock: Callable[[], float], max_states: int | None) -> _Outcome:
+        bt = self.bt
+        try:
+            if bt.is_goal(bt.init):
+                return Status.SOLVED_SATISFICING, Plan(), ""
+            h, helpful = self.evaluate(bt.init)
+            if h == _INF:
+                return Status.UNSOLVABLE, None, "the goal is unreachable even ignoring deletes"
+            found = self.expand(bt.init, h, helpful)
+            turn = 0
+            while found is None and (self.main or self.preferred):
+                if clock() >= deadline:
+                    return Status.TIMEOUT, None, "time limit reached"
+                if max_states is not None and len(self.parent) > max_states:
+                    return Status.OUT_OF_MEMORY, None, f"state limit of {max_states} reached"
+                turn ^= 1
+                use_preferred = (turn and self.preferred) or not self.main
+                entry = heapq.heappop(self.preferred if use_preferred else self.main)
+                found = self.pop(entry)
+            if found is None:
+                return Status.UNSOLVABLE, None, "the reachable state space holds no goal state"
+            return Status.SOLVED_SATISFICING, self.plan(found), ""
+        finally:
+            self.stats.update(
+                expanded=self.expanded,
+                generated=self.generated,
+                evaluated=self.evaluated,
+                states=len(self.parent),
+            )
+
+    def pop(self, entry: _Entry) -> int | None:
+        """Expand a popped entry's state; return a goal state if one is found."""
+        _, h, _, state, par, i = entry
+        if self.order.lazy:
+            if state in self.parent:
+                return None
+            self.parent[state] = (par, i, self.parent[par][2] + 1)
+            if self.bt.is_goal(state):
+                return state
+            h, helpful = self.evaluate(state)
+            if h == _INF:
+                return None
+            return self.expand(state, h, helpful)
+        if self.order.reopen:
+            if state in self.closed:
+                return None
+            self.closed.add(state)
+        return self.expand(state, h, ())
+
+    def expand(self, state: int, h: float, helpful: tuple[int, ...]) -> int | None:
+        """Push the successors of ``state``; eagerly, return one that is a goal."""
+        self.expanded += 1
+        order, parent = self.order, self.parent
+        g = parent[state][2] + 1
+        successors = self.bt.successors(state)
+        self.generated += len(successors)
+        if order.lazy:
+            good = set(helpful)
+            key = order.g_weight * g + order.h_weight * h
+            for i, child in successors:
+                entry = (key, 0 if i in good else 1, next(self.tie), child, state, i)
+                heapq.heappush(self.main, entry)
+                if i in good and order.preferred:
+                    heapq.heappush(self.preferred, entry)
+            return None
+        for i, child in successors:
+            old = parent.get(child)
+            if old is not None and (not order.reopen or old[2] <= g):
+                continue
+            parent[child] = (state, i, g)
+            # Testing at generation keeps breadth-first plans shortest: all of this
+            # layer's states come before any of the next one's.
+            if self.bt.is_goal(child):
+                return child
+            self.closed.discard(child)
+            hc, _ = self.evaluate(child)
+            if hc < _INF:  # an infinite relaxed distance is a real dead end
+                key = order.g_weight * g + order.h_weight * hc
+                heapq.heappush(self.main, (key, hc, next(self.tie), child, state, i))
+        return None
+
+    def plan(self, state: int) -> Plan:
+        steps: list[PlanStep] = []
+        state, i, _ = self.parent[state]
+        while i >= 0:
+            act = self.bt.actions[i]
+            steps.append(PlanStep(act.name, act.args))
+            state, i, _ = self.parent[state]
+        return Plan(tuple(reversed(steps)))
+
+
+class _BestFirstPlanner:
+    """A planner over ``best_first``: limits, refusals and the result record."""
 
     name = "search"
 
     def __init__(
-        self, *, max_states: int | None = None, clock: Callable[[], float] = time.perf_counter
+        self,
+        order: Ordering,
+        *,
+        max_states: int | None,
+        clock: Callable[[], float],
+        exact_only: bool = False,
+        optimal: bool = False,
+        config: str | None = None,
     ) -> None:
         if max_states is not None and max_states < 1:
             raise ConfigError(f"max_states must be positive, got {max_states}")
+        self._order = order
         self._max_states = max_states
         self._clock = clock
+        self._exact_only = exact_only
+        self._optimal = optimal
+        self._config = config or self.name
 
     def solve(self, task: Task, budget: Budget) -> PlanResult:
-        """Search for a plan of ``task`` within ``budget``'s time."""
+        """Search for a plan of ``task`` within ``budget``'s time (and the state limit)."""
         start = self._clock()
         deadline = _INF if budget.time_s is None else start + budget.time_s
-        actions = task.ground_all()
-        stats: dict[str, int | float] = {"ground_actions": len(actions)}
+        if self._exact_only and task.domain.axioms:
+            return self._refuse("derived predicates", start)  # refused before grounding
+        bt = BitsetTask(task)
+        stats: dict[str, int | float] = {"ground_actions": len(bt.actions)}
         stats["grounding_time_s"] = self._clock() - start
-        status, plan, message = self._search(task, deadline, stats)
+        refused = bt.unsupported() if self._exact_only else None
+        if refused is not None:
+            return self._refuse(refused, start)
+        status, plan, message = best_first(
+            bt,
+            self._order,
+            deadline=deadline,
+            clock=self._clock,
+            max_states=self._max_states,
+            stats=stats,
+        )
         cost: float | None = None
         if plan is not None:
+            costs = {a.cost for a in bt.actions}
             cost = float(sum(task.ground(s.name, s.args).cost for s in plan))
-            if status is Status.SOLVED_OPTIMAL and not _uniform_costs(actions):
-                status = Status.SOLVED_SATISFICING
-                message = "shortest plan; actions have different costs, so maybe not cheapest"
+            if self._optimal and status is Status.SOLVED_SATISFICING:
+                if len(costs) <= 1:
+                    status = Status.SOLVED_OPTIMAL
+                else:
+                    message = "shortest plan; actions have different costs, so maybe not cheapest"
         wall = self._clock() - start
         return PlanResult(
             status,
@@ -70,233 +285,62 @@ class _StateSearch:
             planner_time_s=wall,
             stats=stats,
             planner=self.name,
-            config=self.name,
+            config=self._config,
             message=message,
         )
 
-    def _search(
-        self, task: Task, deadline: float, stats: dict[str, int | float]
-    ) -> tuple[Status, Plan | None, str]:
-        raise NotImplementedError
-
-    def _over_budget(self, deadline: float, stored: int) -> tuple[Status, str] | None:
-        if self._clock() >= deadline:
-            return Status.TIMEOUT, "time limit reached"
-        if self._max_states is not None and stored > self._max_states:
-            return Status.OUT_OF_MEMORY, f"state limit of {self._max_states} reached"
-        return None
+    def _refuse(self, what: str, start: float) -> PlanResult:
+        return PlanResult(
+            Status.UNSUPPORTED,
+            wall_time_s=self._clock() - start,
+            planner=self.name,
+            config=self._config,
+            message=f"{what} are not supported by the in-process search",
+        )
 
 
-class BreadthFirstSearch(_StateSearch):
+class BreadthFirstSearch(_BestFirstPlanner):
     """Breadth-first search: shortest plans, optimal when every action costs the same."""
 
     name = "bfs"
 
-    def _search(
-        self, task: Task, deadline: float, stats: dict[str, int | float]
-    ) -> tuple[Status, Plan | None, str]:
-        succ = task.successor_generator()
-        init = task.init
-        expanded = generated = 0
-        parents: _Parents = {init: None}
-        try:
-            if task.is_goal(init):
-                return Status.SOLVED_OPTIMAL, Plan(), ""
-            frontier: deque[State] = deque([init])
-            while frontier:
-                stop = self._over_budget(deadline, len(parents))
-                if stop is not None:
-                    return stop[0], None, stop[1]
-                state = frontier.popleft()
-                expanded += 1
-                for action, child in _successors(task, succ, state):
-                    generated += 1
-                    if child in parents:
-                        continue
-                    parents[child] = (state, action)
-                    # Testing at generation keeps plans shortest: all of this layer's
-                    # states come before any of the next one's.
-                    if task.is_goal(child):
-                        return Status.SOLVED_OPTIMAL, _extract(parents, child), ""
-                    frontier.append(child)
-            return Status.UNSOLVABLE, None, "the reachable state space holds no goal state"
-        finally:
-            stats.update(expanded=expanded, generated=generated, states=len(parents))
+    def __init__(
+        self, *, max_states: int | None = None, clock: Callable[[], float] = time.perf_counter
+    ) -> None:
+        super().__init__(BREADTH_FIRST, max_states=max_states, clock=clock, optimal=True)
 
 
-class GreedyBestFirstSearch(_StateSearch):
-    """Eager greedy best-first search guided by the FF (relaxed plan) heuristic."""
+class GreedyBestFirstSearch(_BestFirstPlanner):
+    """Lazy greedy best-first search with h_FF and helpful actions (``GREEDY``), any task."""
 
     name = "gbfs"
 
-    def _search(
-        self, task: Task, deadline: float, stats: dict[str, int | float]
-    ) -> tuple[Status, Plan | None, str]:
-        succ = task.successor_generator()
-        heuristic = FFHeuristic(task)
-        init = task.init
-        expanded = generated = evaluated = 0
-        parents: _Parents = {init: None}
-        try:
-            if task.is_goal(init):
-                return Status.SOLVED_SATISFICING, Plan(), ""
-            h0 = heuristic(init)
-            evaluated += 1
-            if h0 == _INF:
-                return Status.UNSOLVABLE, None, "the goal is unreachable even ignoring deletes"
-            tie = itertools.count()  # FIFO among equal h: reproducible, no state comparison
-            open_list: list[tuple[float, int, State]] = [(h0, next(tie), init)]
-            while open_list:
-                stop = self._over_budget(deadline, len(parents))
-                if stop is not None:
-                    return stop[0], None, stop[1]
-                _, _, state = heapq.heappop(open_list)
-                expanded += 1
-                for action, child in _successors(task, succ, state):
-                    generated += 1
-                    if child in parents:
-                        continue
-                    parents[child] = (state, action)
-                    if task.is_goal(child):
-                        return Status.SOLVED_SATISFICING, _extract(parents, child), ""
-                    h = heuristic(child)
-                    evaluated += 1
-                    if h < _INF:  # an infinite relaxed distance is a real dead end
-                        heapq.heappush(open_list, (h, next(tie), child))
-            return Status.UNSOLVABLE, None, "the reachable state space holds no goal state"
-        finally:
-            stats.update(
-                expanded=expanded, generated=generated, evaluated=evaluated, states=len(parents)
-            )
+    def __init__(
+        self, *, max_states: int | None = None, clock: Callable[[], float] = time.perf_counter
+    ) -> None:
+        super().__init__(GREEDY, max_states=max_states, clock=clock)
 
 
-class FFHeuristic:
-    """The FF heuristic: the size of a relaxed plan read off the h_add best supporters.
+class WeightedAStar(_BestFirstPlanner):
+    """The pipeline's search: ``weighted(weight)`` on mask-exact tasks, others refused.
 
-    Negative preconditions and deletes are ignored (the delete relaxation); each conditional
-    effect becomes a relaxed operator of its own whose precondition joins the action's and
-    the effect's. Atoms are numbered once per task so each evaluation works on ints.
-
-    Derived predicates are approximated: each conjunction of a ground rule's body (see
-    ``nsplan.model.axioms``) is a free relaxed operator needing its positive atoms
-    (negations ignored), so a derived goal costs what its basic support costs. Plans are
-    still exact: the search tests goals and applicability on derived states.
+    ``weight = inf`` (what the pipeline uses) is ``GREEDY``; a finite weight is eager
+    weighted A*. ``max_states`` caps stored states (``OUT_OF_MEMORY``), which is how tests
+    give a sub-problem a budget too small for it without depending on the machine's speed.
     """
 
-    def __init__(self, task: Task) -> None:
-        ids: dict[tuple[str, tuple[str, ...]], int] = {}
+    name = "wastar"
 
-        def num(atom: tuple[str, tuple[str, ...]]) -> int:
-            return ids.setdefault(atom, len(ids))
-
-        pres: list[tuple[int, ...]] = []
-        adds: list[tuple[int, ...]] = []
-        for action in task.ground_all():
-            parts = [(action.pre_pos, action.add)]
-            parts += [(action.pre_pos | e.pre_pos, e.add) for e in action.conditional]
-            for condition, added in parts:
-                if added:
-                    pres.append(tuple(sorted(num(a) for a in condition)))
-                    adds.append(tuple(sorted(num(a) for a in added)))
-        self._steps = len(pres)  # operators from here on are derived-predicate rules
-        if task.axioms is not None:
-            for needed, head in task.axioms.relaxed_rules():
-                pres.append(tuple(sorted(num(a) for a in needed)))
-                adds.append((num(head),))
-        self._goal = tuple(sorted({num(lit.atom) for lit in task.goal if lit.positive}))
-        self._negative_goal = tuple(lit.atom for lit in task.goal if not lit.positive)
-        self._ids: Mapping[tuple[str, tuple[str, ...]], int] = ids
-        self._pres = pres
-        self._adds = adds
-        self._pre_of: list[list[int]] = [[] for _ in ids]
-        for op, pre in enumerate(pres):
-            for p in pre:
-                self._pre_of[p].append(op)
-        self._no_pre = [op for op, pre in enumerate(pres) if not pre]
-
-    def __call__(self, state: State) -> float:
-        """Return the relaxed plan length from ``state``, or infinity if the goal is unreachable."""
-        ids = self._ids
-        cost: dict[int, float] = {}
-        supporter: dict[int, int] = {}
-        heap: list[tuple[float, int]] = []
-        for atom in state:
-            i = ids.get(atom)
-            if i is not None:
-                cost[i] = 0.0
-                heap.append((0.0, i))
-        missing = [len(p) for p in self._pres]
-        op_cost = [0.0] * len(self._pres)
-
-        steps = self._steps
-
-        def fire(op: int) -> None:
-            c = op_cost[op] + (1.0 if op < steps else 0.0)  # a rule is free, not a step
-            for a in self._adds[op]:
-                if c < cost.get(a, _INF):
-                    cost[a] = c
-                    supporter[a] = op
-                    heapq.heappush(heap, (c, a))
-
-        for op in self._no_pre:
-            fire(op)
-        goals_left = {g for g in self._goal if g not in cost or cost[g] > 0}
-        done: set[int] = set()
-        while heap and goals_left:
-            c, a = heapq.heappop(heap)
-            if a in done or c > cost[a]:
-                continue
-            done.add(a)
-            goals_left.discard(a)
-            for op in self._pre_of[a]:
-                op_cost[op] += c
-                missing[op] -= 1
-                if missing[op] == 0:
-                    fire(op)
-        if goals_left:
-            return _INF
-        relaxed_plan: set[int] = set()
-        stack = [g for g in self._goal if cost[g] > 0]
-        marked: set[int] = set(stack)
-        while stack:
-            op = supporter[stack.pop()]
-            if op in relaxed_plan:
-                continue
-            relaxed_plan.add(op)
-            for p in self._pres[op]:
-                if p not in marked and cost[p] > 0:
-                    marked.add(p)
-                    stack.append(p)
-        h = float(sum(1 for op in relaxed_plan if op < steps))
-        if h == 0 and any(a in state for a in self._negative_goal):
-            return 1.0  # only negative goals are unmet: at least one step is needed
-        return h
-
-
-def _successors(
-    task: Task, succ: SuccessorGenerator, state: State
-) -> list[tuple[GroundAction, State]]:
-    """Return each applicable action of ``state`` with its successor, in grounding order.
-
-    States hold basic atoms only; with derived predicates, applicability and conditional
-    effects are judged on the derived state and the successor drops the derived atoms
-    again, so equal basic states are one state.
-    """
-    if task.axioms is None:
-        return [(a, a.apply_unchecked(state)) for a in succ.applicable(state)]
-    full = task.derive(state)
-    return [(a, task.basic(a.apply_unchecked(full))) for a in succ.applicable(full)]
-
-
-def _extract(parents: _Parents, state: State) -> Plan:
-    steps: list[PlanStep] = []
-    link = parents[state]
-    while link is not None:
-        state, action = link
-        steps.append(PlanStep(action.name, action.args))
-        link = parents[state]
-    return Plan(tuple(reversed(steps)))
-
-
-def _uniform_costs(actions: tuple[GroundAction, ...]) -> bool:
-    return len({a.cost for a in actions}) <= 1
+    def __init__(
+        self,
+        *,
+        weight: float = 1.0,
+        max_states: int | None = 200_000,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        if not weight >= 1.0:
+            raise ConfigError(f"search weight must be >= 1, got {weight}")
+        config = "gbfs(h=ff,preferred=helpful)" if weight == _INF else f"wastar(w={weight:g},h=ff)"
+        super().__init__(
+            weighted(weight), max_states=max_states, clock=clock, exact_only=True, config=config
+        )
