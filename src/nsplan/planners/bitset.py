@@ -101,7 +101,9 @@ class BitsetTask:
         self.exact = not (self._derives or self.conditional or self._general) and (
             task.goal_condition is None
         )
-        self._by_trigger, self._always = _trigger_index(self.pre)
+        #: Each action's positive precondition bits, lowest first.
+        self.pre_bits = [tuple(bits(p)) for p in self.pre]
+        self._by_trigger, self._always = _trigger_index(self.pre_bits)
 
     def unsupported(self) -> str | None:
         """Name what the masks alone cannot express (None for a mask-exact task)."""
@@ -117,9 +119,10 @@ class BitsetTask:
 
     def mask(self, atoms: Iterable[Atom]) -> int:
         """Return the bit mask of ``atoms`` (atoms known to this task)."""
+        ids = self.ids
         m = 0
         for a in atoms:
-            m |= 1 << self.ids[a]
+            m |= 1 << ids[a]
         return m
 
     def decode(self, state: int) -> State:
@@ -197,16 +200,17 @@ class BitsetTask:
         return full, atoms
 
 
-def _trigger_index(pre: list[int]) -> tuple[dict[int, tuple[int, ...]], tuple[int, ...]]:
+def _trigger_index(
+    pre_bits: list[tuple[int, ...]],
+) -> tuple[dict[int, tuple[int, ...]], tuple[int, ...]]:
     """File each action under its rarest precondition bit; list those without any."""
     freq: dict[int, int] = {}
-    for p in pre:
-        for bit in bits(p):
+    for found in pre_bits:
+        for bit in found:
             freq[bit] = freq.get(bit, 0) + 1
     index: dict[int, list[int]] = {}
     always = []
-    for i, p in enumerate(pre):
-        found = bits(p)
+    for i, found in enumerate(pre_bits):
         if found:
             trigger = min(found, key=lambda b: (freq[b], b))
             index.setdefault(trigger, []).append(i)

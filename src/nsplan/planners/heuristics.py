@@ -28,7 +28,7 @@ class FFHeuristic:
     """h_FF with helpful actions over a ``BitsetTask``'s int states."""
 
     def __init__(self, bt: BitsetTask) -> None:
-        pres: list[tuple[int, ...]] = [tuple(bits(p)) for p in bt.pre]
+        pres: list[tuple[int, ...]] = list(bt.pre_bits)
         adds: list[tuple[int, ...]] = [tuple(bits(a)) for a in bt.add]
         action_of = list(range(len(bt.actions)))
         for i, effects in enumerate(bt.effects):

@@ -11,7 +11,9 @@ from nsplan.planners.base import Planner
 from nsplan.planners.fast_downward import FastDownward
 from nsplan.planners.search import BreadthFirstSearch, GreedyBestFirstSearch
 
-#: Name -> factory; the factory's keyword arguments are the planner's options.
+#: Name -> factory; the factory's keyword arguments are the planner's options. ``bfs`` and
+#: ``gbfs`` are orderings of the one in-process loop (``nsplan.planners.search``); ``gbfs``
+#: is the lazy greedy search the pipeline runs as ``WeightedAStar(weight=inf)``, on any task.
 PLANNERS: dict[str, Callable[..., Planner]] = {
     "fd": FastDownward,
     "bfs": BreadthFirstSearch,
