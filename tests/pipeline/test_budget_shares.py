@@ -272,9 +272,9 @@ def test_methods_set_the_shares_only_with_a_fallback() -> None:
     paper = make_method("mcts", model=model)  # type: ignore[arg-type]
     assisted = make_method("mcts:fallback=symbolic", model=model)  # type: ignore[arg-type]
     symbolic = make_method("symbolic:decomposer=agenda")
-    assert paper._decomposition_share is None  # type: ignore[attr-defined]
-    assert assisted._decomposition_share == DECOMPOSITION_SHARE  # type: ignore[attr-defined]
-    assert symbolic._decomposition_share == DECOMPOSITION_SHARE  # type: ignore[attr-defined]
+    assert paper.decomposition_share is None  # type: ignore[attr-defined]
+    assert assisted.decomposition_share == DECOMPOSITION_SHARE  # type: ignore[attr-defined]
+    assert symbolic.decomposition_share == DECOMPOSITION_SHARE  # type: ignore[attr-defined]
     assert paper.subgoal_planner._model_share == 1.0  # type: ignore[attr-defined]
     assert assisted.subgoal_planner._model_share == MODEL_SHARE  # type: ignore[attr-defined]
 
