@@ -205,3 +205,29 @@ def test_a_subgoal_out_of_time_is_a_timeout_with_its_stage() -> None:
     unsolved = NeuroSymbolicPlanner(NoDecomposer(), _DeadEndAfterFirst(frozenset()), max_depth=0)
     dead = unsolved.solve(task, Budget(30))
     assert dead.status is Status.UNSOLVED_INCOMPLETE and dead.failure_stage == "planning"
+
+
+def test_auto_passes_the_chosen_planners_typed_fields_on() -> None:
+    """What auto returns from its chain keeps that planner's fallback, usage and failure."""
+    from nsplan.pipeline import AutoPlanner
+    from nsplan.planners import ModelUsage
+
+    class _Chained:
+        name = "chained"
+
+        def solve(self, task, budget):  # type: ignore[no-untyped-def]
+            return PlanResult(
+                Status.UNSOLVED_INCOMPLETE,
+                message="no plan in the sampled tree",
+                fallback="symbolic",
+                usage=ModelUsage(calls=1),
+            )
+
+    task = generated("blocksworld-new", 5)
+    result = AutoPlanner([_Chained()], probe_states=2).solve(task, Budget(time_s=30))
+    assert result.planner == "auto" and result.details["chosen"] == "chained"
+    assert result.fallback == "symbolic" and result.usage == ModelUsage(calls=1)
+    assert (result.failure_stage, result.failure_reason) == (
+        "planning",
+        "no plan in the sampled tree",
+    )

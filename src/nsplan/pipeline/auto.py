@@ -61,7 +61,11 @@ class AutoPlanner:
         return "auto"
 
     def solve(self, task: Task, budget: Budget) -> PlanResult:
-        """Return the probe's plan if it finds one, else the first chained planner's result."""
+        """Return the probe's plan if it finds one, else the first chained planner's result.
+
+        The result is the chosen planner's, typed fields included (its failure stage and
+        reason, its own fallback, its model usage), under the name ``auto``.
+        """
         start = self._clock()
         probe = self._probe.solve(task, budget)
         details: dict[str, object] = {
