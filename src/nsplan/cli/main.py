@@ -22,6 +22,7 @@ from nsplan.errors import ContextOverflowError, InputError, LLMConfigError, Nspl
 if TYPE_CHECKING:
     from _typeshed import SupportsWrite
 
+
 def _validate(sub: Any) -> None:
     from nsplan.cli.validate_cmd import register
 
