@@ -146,3 +146,20 @@ def test_helpful_actions_have_their_positive_preconditions_true() -> None:
     assert all(bt.pre[i] & bt.init == bt.pre[i] for i in helpful)
     goal_state = bt.init | bt.goal_pos
     assert FFHeuristic(bt).evaluate(goal_state) == (0.0, ())
+
+
+def test_relaxed_closure_reaches_what_deletes_would_hide_and_obeys_the_allowed_actions() -> None:
+    """Ignoring deletes, Gripper-new reaches every ball in every room from its start; with
+    no action allowed the closure is the state itself (the agenda's and the LLM
+    decomposer's one reachability loop)."""
+    from nsplan.domains import get_domain
+    from nsplan.pddl import parse_task
+
+    dom = get_domain("gripper-new")
+    task = parse_task(dom.domain_pddl, dom.generate(3, 0, 0).problem_pddl)
+    bt = BitsetTask(task)
+    reached = bt.decode(bt.relaxed_closure(bt.init))
+    rooms = sorted(o for o, t in task.objects.items() if t == "room")
+    balls = sorted(o for o, t in task.objects.items() if t == "ball")
+    assert all(("at", (b, r)) in reached for b in balls for r in rooms)
+    assert bt.relaxed_closure(bt.init, allowed=()) == bt.init

@@ -188,19 +188,7 @@ def _relaxed_closure(bt: BitsetTask, state: int, keep: Literal) -> int:
         if not (keep.positive and target & ~bt.keep[i])
         and not (not keep.positive and target & bt.add[i])
     ]
-    reached = state
-    while True:
-        new = reached
-        rest = []
-        for i in allowed:
-            p = bt.pre[i]
-            if p & new == p:
-                new |= bt.add[i]
-            else:
-                rest.append(i)
-        if new == reached:
-            return reached
-        reached, allowed = new, rest
+    return bt.relaxed_closure(state, allowed)
 
 
 def _agenda(n: int, before: dict[int, set[int]], destroyed: list[int]) -> list[list[int]]:

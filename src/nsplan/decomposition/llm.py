@@ -251,17 +251,5 @@ def _carry_goal_literals(
 
 def _relaxed_reachable(task: Task) -> frozenset[tuple[str, tuple[str, ...]]]:
     bt = BitsetTask(task)
-    reached = bt.init
-    pending = list(range(len(bt.actions)))
-    while True:
-        new = reached
-        rest = []
-        for i in pending:
-            if bt.pre[i] & new == bt.pre[i]:
-                new |= bt.add[i]
-            else:
-                rest.append(i)
-        if new == reached:
-            break
-        reached, pending = new, rest
+    reached = bt.relaxed_closure(bt.init)
     return frozenset(a for a, bit in bt.ids.items() if reached >> bit & 1)

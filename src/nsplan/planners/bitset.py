@@ -117,6 +117,27 @@ class BitsetTask:
             return "non-conjunctive goals (or, imply, forall, exists)"
         return None
 
+    def relaxed_closure(self, state: int, allowed: Iterable[int] | None = None) -> int:
+        """Return the atoms reachable from ``state`` ignoring deletes (delete relaxation).
+
+        ``allowed`` limits the actions (indices) that may be used; None allows them all.
+        Negative preconditions and conditions beyond the masks are ignored, so the closure
+        over-approximates what is reachable, as a relaxation should.
+        """
+        pending = list(range(len(self.actions)) if allowed is None else allowed)
+        pre, add = self.pre, self.add
+        reached = state
+        while True:
+            new, rest = reached, []
+            for i in pending:
+                if pre[i] & new == pre[i]:
+                    new |= add[i]
+                else:
+                    rest.append(i)
+            if new == reached:
+                return reached
+            reached, pending = new, rest
+
     def mask(self, atoms: Iterable[Atom]) -> int:
         """Return the bit mask of ``atoms`` (atoms known to this task)."""
         ids = self.ids
