@@ -19,9 +19,9 @@ from nsplan import __version__
 if TYPE_CHECKING:
     from nsplan.bench.config import WorkItem
     from nsplan.model import ValidationReport
-    from nsplan.planners import PlanResult
+    from nsplan.planners import ModelUsage, PlanResult
 
-__all__ = ["RunRecord", "Usage"]
+__all__ = ["RunRecord"]
 
 #: Stage-time keys of a pipeline PlanResult's stats, and their names in records.
 _STAGE_STATS = {
@@ -29,17 +29,6 @@ _STAGE_STATS = {
     "time_decomposition_s": "decomposition",
     "time_planning_s": "planning",
 }
-
-
-@dataclass(frozen=True, slots=True)
-class Usage:
-    """The model calls a run booked to the worker's ledger: in total and per stage."""
-
-    calls: int = 0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    time_s: float = 0.0
-    stages: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,7 +44,8 @@ class RunRecord:
     problem_hash: str | None = None
     llm_identity: dict[str, Any] | None = None
     pure: bool | None = None
-    usage: Usage | None = None
+    #: The model calls the run booked to the worker's ledger (None: the run was lost).
+    usage: ModelUsage | None = None
     plan: tuple[str, ...] | None = None
     plan_cost: float | None = None
     optimal: bool = False
@@ -169,11 +159,23 @@ class RunRecord:
             "llm_calls": usage.calls if usage else None,
             "prompt_tokens": usage.prompt_tokens if usage else None,
             "completion_tokens": usage.completion_tokens if usage else None,
-            "llm_time_s": usage.time_s if usage else None,
-            "llm_stages": usage.stages if usage else None,
+            "llm_time_s": usage.wall_time_s if usage else None,
+            "llm_stages": {name: _stage(u) for name, u in usage.stages} if usage else None,
             "fallback": self.fallback,
             "plan": list(self.plan) if self.plan is not None else None,
         }
         if self.traceback is not None:
             record["traceback"] = self.traceback
         return record
+
+
+def _stage(usage: ModelUsage) -> dict[str, Any]:
+    """Return one ledger stage's counts as records hold them."""
+    return {
+        "calls": usage.calls,
+        "samples": usage.samples,
+        "cached_samples": usage.cached_samples,
+        "prompt_tokens": usage.prompt_tokens,
+        "completion_tokens": usage.completion_tokens,
+        "wall_time_s": usage.wall_time_s,
+    }

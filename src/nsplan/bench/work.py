@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from nsplan.bench.config import WorkItem
-from nsplan.bench.record import RunRecord, Usage
+from nsplan.bench.record import RunRecord
 from nsplan.llm import UsageLedger, WatchedModel
+from nsplan.planners.base import UsageMark
 
 if TYPE_CHECKING:
-    from nsplan.llm import LanguageModel, StageUsage
+    from nsplan.llm import LanguageModel
     from nsplan.model import Domain
     from nsplan.planners import Planner
 
@@ -110,31 +111,6 @@ def failure_record(
     return lost.to_record()
 
 
-def _usage_delta(before: dict[str, StageUsage], after: dict[str, StageUsage]) -> Usage:
-    """Return what a run booked to the worker's ledger: per stage and in total."""
-    stages: dict[str, dict[str, Any]] = {}
-    for name, now in after.items():
-        was = before.get(name)
-        calls = now.calls - (was.calls if was else 0)
-        if calls == 0:
-            continue
-        stages[name] = {
-            "calls": calls,
-            "samples": now.samples - (was.samples if was else 0),
-            "cached_samples": now.cached_samples - (was.cached_samples if was else 0),
-            "prompt_tokens": now.prompt_tokens - (was.prompt_tokens if was else 0),
-            "completion_tokens": now.completion_tokens - (was.completion_tokens if was else 0),
-            "wall_time_s": now.wall_time_s - (was.wall_time_s if was else 0.0),
-        }
-    return Usage(
-        calls=sum(v["calls"] for v in stages.values()),
-        prompt_tokens=sum(v["prompt_tokens"] for v in stages.values()),
-        completion_tokens=sum(v["completion_tokens"] for v in stages.values()),
-        time_s=float(sum(v["wall_time_s"] for v in stages.values())),
-        stages=stages,
-    )
-
-
 def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     """Plan one item and return its record; every failure becomes a record, never a raise."""
     from nsplan.domains import get_domain
@@ -143,7 +119,7 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     from nsplan.planners import Budget
 
     start = ctx.clock()
-    usage_before = dict(ctx.ledger.stages())
+    mark = UsageMark.of(ctx.ledger)
     identity: dict[str, Any] | None = None
     digest: str | None = None
     try:
@@ -168,7 +144,7 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
             ctx.clock() - start,
             problem_hash=digest or _problem_hash(item),
             llm_identity=identity,
-            usage=_usage_delta(usage_before, dict(ctx.ledger.stages())),
+            usage=mark.usage(ctx.ledger),
             traceback=traceback.format_exc(limit=-4),
         ).to_record()
     v_start = ctx.clock()
@@ -182,5 +158,5 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
         time_validation_s=v_time,
         problem_hash=digest,
         llm_identity=identity,
-        usage=_usage_delta(usage_before, dict(ctx.ledger.stages())),
+        usage=mark.usage(ctx.ledger),
     ).to_record()
