@@ -9,7 +9,6 @@ Reading adapters (the shipped one, an adapter's identity) is ``nsplan.llm.adapte
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 #: Public name -> defining module; imported on first use (PEP 562), so that importing one
@@ -39,6 +38,18 @@ __all__ = sorted(_WHERE)
 
 
 def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
+    """Import the defining module of a public name on first use (see ``_WHERE``)."""
+    where = _WHERE.get(name)
+    if where == "data":
+        from nsplan.policy import data as module
+    elif where == "example_file":
+        from nsplan.policy import example_file as module  # type: ignore[no-redef]
+    elif where == "heldout":
+        from nsplan.policy import heldout as module  # type: ignore[no-redef]
+    elif where == "export":
+        from nsplan.policy import export as module  # type: ignore[no-redef]
+    elif where == "train":
+        from nsplan.policy import train as module  # type: ignore[no-redef]
+    else:
         raise AttributeError(f"module 'nsplan.policy' has no attribute {name!r}")
-    return getattr(importlib.import_module(f"nsplan.policy.{_WHERE[name]}"), name)
+    return getattr(module, name)
