@@ -23,12 +23,13 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from nsplan.errors import NsplanError, PDDLError, UnsupportedPDDLError
-from nsplan.model import format_plan, validate
+from nsplan.model import Plan, Task, ValidationReport, format_plan, validate
 from nsplan.pddl import load_task
-from nsplan.planners import Budget, make_planner
+from nsplan.planners import Budget, Planner, PlanResult, make_planner
 
 
 def find_pairs(folder: Path, limit: int) -> list[tuple[Path, Path]]:
@@ -109,112 +110,169 @@ def feature_of(exc: UnsupportedPDDLError) -> str:
     return re.sub(r"'[^']*'", "'…'", text)[:80]
 
 
-def main() -> None:
-    """Run the corpus and print the figures."""
+@dataclass
+class _Tally:
+    """What the run has seen so far: counts, refused features, disagreements, records."""
+
+    counts: Counter[str] = field(default_factory=Counter)
+    refused: Counter[str] = field(default_factory=Counter)
+    disagreements: list[str] = field(default_factory=list)
+    records: list[dict[str, object]] = field(default_factory=list)
+
+
+def _parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser()
     ap.add_argument("corpus", type=Path)
     ap.add_argument("--limit-per-domain", type=int, default=2)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--json", type=Path, help="write one JSON record per pair")
-    args = ap.parse_args()
-    val = find_val()
-    planner = make_planner("fd", alias="lama-first")
-    counts: Counter[str] = Counter()
-    refused: Counter[str] = Counter()
-    disagreements: list[str] = []
-    records = []
-    started = time.perf_counter()
-    for folder in sorted(p for p in args.corpus.iterdir() if p.is_dir()):
-        for domain, problem in find_pairs(folder, args.limit_per_domain):
-            rec: dict[str, object] = {"domain": folder.name, "problem": problem.name}
-            records.append(rec)
-            counts["pairs"] += 1
-            try:
-                task = load_task(domain, problem)
-            except UnsupportedPDDLError as exc:
-                refused[feature_of(exc)] += 1
-                counts["refused"] += 1
-                rec["status"] = f"refused: {exc.message}"
-                continue
-            except PDDLError as exc:
-                counts["parse-error"] += 1
-                rec["status"] = f"error: {exc}"
-                disagreements.append(f"{folder.name}/{problem.name}: parse error {exc}")
-                continue
-            counts["parsed"] += 1
-            try:
-                result = planner.solve(task, Budget(time_s=args.time_limit, memory_mb=2048))
-            except NsplanError as exc:
-                counts["fd-error"] += 1
-                rec["status"] = f"fd error: {str(exc)[:200]}"
-                continue
-            if result.plan is None:
-                counts[f"unsolved ({result.status.value})"] += 1
-                rec["status"] = f"unsolved: {result.status.value} {result.message}"
-                continue
-            counts["solved"] += 1
-            report = validate(task, result.plan)
-            counts["nsplan-valid" if report.valid else "nsplan-invalid"] += 1
-            rec.update(nsplan_valid=report.valid, nsplan_cost=report.cost, fd_cost=result.cost)
-            if val is None:
-                continue
-            verdict, value = run_val(val, domain, problem, format_plan(result.plan))
-            rec.update(val_valid=verdict, val_cost=value)
-            if verdict is None:
-                counts["val-unreadable"] += 1
-                disagreements.append(f"{folder.name}/{problem.name}: VAL gave no verdict")
-                continue
-            counts["val-checked"] += 1
-            if verdict == report.valid:
-                counts["val-agree"] += 1
-            else:
-                disagreements.append(
-                    f"{folder.name}/{problem.name}: verdict nsplan={report.valid} VAL={verdict}"
-                )
-            if verdict and report.valid:
-                counts["cost-checked"] += 1
-                if value and float(value) == report.cost:
-                    counts["cost-agree"] += 1
-                else:
-                    disagreements.append(
-                        f"{folder.name}/{problem.name}: cost nsplan={report.cost} VAL={value}"
-                    )
-            print(
-                f"[{time.perf_counter() - started:6.0f}s] {folder.name}/{problem.name}",
-                file=sys.stderr,
-                flush=True,
-            )
+    return ap.parse_args()
+
+
+def _load(
+    domain: Path, problem: Path, name: str, rec: dict[str, object], tally: _Tally
+) -> Task | None:
+    """Parse one pair with nsplan; a refusal or a parse error is tallied and gives None."""
+    try:
+        return load_task(domain, problem)
+    except UnsupportedPDDLError as exc:
+        tally.refused[feature_of(exc)] += 1
+        tally.counts["refused"] += 1
+        rec["status"] = f"refused: {exc.message}"
+    except PDDLError as exc:
+        tally.counts["parse-error"] += 1
+        rec["status"] = f"error: {exc}"
+        tally.disagreements.append(f"{name}: parse error {exc}")
+    return None
+
+
+def _solve(
+    planner: Planner, task: Task, time_limit: float, rec: dict[str, object], tally: _Tally
+) -> PlanResult | None:
+    """Solve with Fast Downward; an error or no plan is tallied and gives None."""
+    try:
+        result = planner.solve(task, Budget(time_s=time_limit, memory_mb=2048))
+    except NsplanError as exc:
+        tally.counts["fd-error"] += 1
+        rec["status"] = f"fd error: {str(exc)[:200]}"
+        return None
+    if result.plan is None:
+        tally.counts[f"unsolved ({result.status.value})"] += 1
+        rec["status"] = f"unsolved: {result.status.value} {result.message}"
+        return None
+    tally.counts["solved"] += 1
+    return result
+
+
+def _compare_with_val(
+    val: str,
+    pair: tuple[Path, Path],
+    plan: Plan,
+    report: ValidationReport,
+    rec: dict[str, object],
+    tally: _Tally,
+) -> bool:
+    """Check the plan with VAL on the original files; tell whether VAL gave a verdict."""
+    domain, problem = pair
+    name = f"{domain.parent.name}/{problem.name}"
+    verdict, value = run_val(val, domain, problem, format_plan(plan))
+    rec.update(val_valid=verdict, val_cost=value)
+    if verdict is None:
+        tally.counts["val-unreadable"] += 1
+        tally.disagreements.append(f"{name}: VAL gave no verdict")
+        return False
+    tally.counts["val-checked"] += 1
+    if verdict == report.valid:
+        tally.counts["val-agree"] += 1
+    else:
+        tally.disagreements.append(f"{name}: verdict nsplan={report.valid} VAL={verdict}")
+    if verdict and report.valid:
+        tally.counts["cost-checked"] += 1
+        if value and float(value) == report.cost:
+            tally.counts["cost-agree"] += 1
+        else:
+            tally.disagreements.append(f"{name}: cost nsplan={report.cost} VAL={value}")
+    return True
+
+
+def _check_pair(
+    pair: tuple[Path, Path], planner: Planner, val: str | None, time_limit: float, tally: _Tally
+) -> bool:
+    """Parse, solve and validate one pair; tell whether it went all the way through VAL."""
+    domain, problem = pair
+    folder = domain.parent.name
+    rec: dict[str, object] = {"domain": folder, "problem": problem.name}
+    tally.records.append(rec)
+    tally.counts["pairs"] += 1
+    task = _load(domain, problem, f"{folder}/{problem.name}", rec, tally)
+    if task is None:
+        return False
+    tally.counts["parsed"] += 1
+    result = _solve(planner, task, time_limit, rec, tally)
+    if result is None or result.plan is None:
+        return False
+    report = validate(task, result.plan)
+    tally.counts["nsplan-valid" if report.valid else "nsplan-invalid"] += 1
+    rec.update(nsplan_valid=report.valid, nsplan_cost=report.cost, fd_cost=result.cost)
+    if val is None:
+        return False
+    return _compare_with_val(val, pair, result.plan, report, rec, tally)
+
+
+_FIGURES = (
+    "pairs",
+    "parsed",
+    "refused",
+    "parse-error",
+    "solved",
+    "fd-error",
+    "nsplan-valid",
+    "nsplan-invalid",
+    "val-checked",
+    "val-agree",
+    "val-unreadable",
+    "cost-checked",
+    "cost-agree",
+)
+
+
+def _print_figures(args: argparse.Namespace, tally: _Tally, elapsed: float) -> None:
+    counts = tally.counts
     print(
         f"corpus: {args.corpus}  ({args.limit_per_domain} per domain, "
-        f"time limit {args.time_limit:g} s, {time.perf_counter() - started:.0f} s)"
+        f"time limit {args.time_limit:g} s, {elapsed:.0f} s)"
     )
-    for key in (
-        "pairs",
-        "parsed",
-        "refused",
-        "parse-error",
-        "solved",
-        "fd-error",
-        "nsplan-valid",
-        "nsplan-invalid",
-        "val-checked",
-        "val-agree",
-        "val-unreadable",
-        "cost-checked",
-        "cost-agree",
-    ):
+    for key in _FIGURES:
         print(f"  {key:>15}: {counts.get(key, 0)}")
     for key in sorted(k for k in counts if k.startswith("unsolved")):
         print(f"  {key:>15}: {counts[key]}")
     print("refused, by feature:")
-    for feature, n in sorted(refused.items(), key=lambda kv: (-kv[1], kv[0])):
+    for feature, n in sorted(tally.refused.items(), key=lambda kv: (-kv[1], kv[0])):
         print(f"  {n:4d}  {feature}")
-    print(f"disagreements ({len(disagreements)}):")
-    for line in disagreements:
+    print(f"disagreements ({len(tally.disagreements)}):")
+    for line in tally.disagreements:
         print(f"  {line}")
+
+
+def main() -> None:
+    """Run the corpus and print the figures."""
+    args = _parse_args()
+    val = find_val()
+    planner = make_planner("fd", alias="lama-first")
+    tally = _Tally()
+    started = time.perf_counter()
+    for folder in sorted(p for p in args.corpus.iterdir() if p.is_dir()):
+        for pair in find_pairs(folder, args.limit_per_domain):
+            if _check_pair(pair, planner, val, args.time_limit, tally):
+                print(
+                    f"[{time.perf_counter() - started:6.0f}s] {folder.name}/{pair[1].name}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+    _print_figures(args, tally, time.perf_counter() - started)
     if args.json:
         with args.json.open("w", encoding="utf-8") as out:
-            for rec in records:
+            for rec in tally.records:
                 out.write(json.dumps(rec, sort_keys=True) + "\n")
 
 

@@ -59,19 +59,10 @@ def _rate(tokens: int, seconds: float) -> str:
     return f"{tokens / seconds:8.1f} tokens/s"
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--no-parallel", action="store_true", help="skip the parallel-slot run")
-    args = parser.parse_args()
-    rng = random.Random(0)
-    _row("machine", f"{os.cpu_count()} CPUs; load average {_load()}")
-    _row("model", f"{find_embedded_model().name}, threads={args.threads}")
-
-    # Time to first sample, including the load (a fresh model object).
+def _first_samples(threads: int) -> EmbeddedModel:
+    """Time a first sample with the load (a fresh model object) and one without; keep the model."""
     start = time.perf_counter()
-    model = _model(args.threads)
+    model = _model(threads)
     colours = LLMRequest(messages=(ChatMessage("user", "Name three colours."),), max_tokens=32)
     first = model.complete(colours)
     with_load = time.perf_counter() - start
@@ -88,21 +79,26 @@ def main() -> int:
         "first sample, model loaded",
         f"{without_load:8.3f} s ({second.usage.completion_tokens} tokens)",
     )
+    return model
 
-    # Prompt processing: distinct long prompts, one generated token.
+
+def _prompt_processing(model: EmbeddedModel, rng: random.Random, repeat: int) -> None:
+    """Time distinct long prompts with one generated token, so the prompt cache cannot help."""
     rates, sizes = [], []
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         done = model.complete(LLMRequest(prompt=_prompt(rng, 450), max_tokens=1, temperature=0.0))
         rates.append(done.usage.prompt_tokens / done.usage.wall_time_s)
         sizes.append(done.usage.prompt_tokens)
     _row(
         f"prompt processing (~{sizes[0]} tokens)",
-        f"{statistics.median(rates):8.1f} tokens/s (median of {args.repeat})",
+        f"{statistics.median(rates):8.1f} tokens/s (median of {repeat})",
     )
 
-    # Generation: short distinct prompts, 128 tokens.
+
+def _generation(model: EmbeddedModel, rng: random.Random, repeat: int) -> None:
+    """Time 128-token generations from short distinct prompts."""
     rates, sizes = [], []
-    for i in range(args.repeat):
+    for i in range(repeat):
         request = LLMRequest(
             prompt=f"Story {i}: {_prompt(rng, 6)}.", max_tokens=128, temperature=0.8
         )
@@ -111,18 +107,20 @@ def main() -> int:
         sizes.append(done.usage.completion_tokens)
     _row(
         f"generation ({min(sizes)}-{max(sizes)} tokens)",
-        f"{statistics.median(rates):8.1f} tokens/s (median of {args.repeat})",
+        f"{statistics.median(rates):8.1f} tokens/s (median of {repeat})",
     )
 
-    # n samples: sequential (1 slot) and concurrent (4 slots).
+
+def _n_samples(model: EmbeddedModel, rng: random.Random, threads: int, parallel: bool) -> None:
+    """Time n=4 samples on 1 slot (then close ``model``), and on 4 slots if ``parallel``."""
     request = LLMRequest(prompt="Plan: " + _prompt(rng, 8), n=4, max_tokens=64, temperature=0.8)
     done = model.complete(request)
     _row(
         "n=4 x 64 tokens, 1 slot", f"{_rate(done.usage.completion_tokens, done.usage.wall_time_s)}"
     )
     model.close()
-    if not args.no_parallel:
-        slots = _model(args.threads, parallel=4)
+    if parallel:
+        slots = _model(threads, parallel=4)
         slots.complete(LLMRequest(prompt="warm up", max_tokens=2))
         done = slots.complete(request)
         _row(
@@ -130,39 +128,61 @@ def main() -> int:
         )
         slots.close()
 
-    # Cache hits.
+
+def _cache_hit(threads: int, cache_file: Path) -> None:
+    """Time an in-process cache hit, leaving the stored answer in ``cache_file``."""
+    cached = CachedModel(_model(threads), LLMCache(cache_file))
+    hit_request = LLMRequest(prompt="Once upon a time", max_tokens=128, temperature=0.8)
+    stored = cached.complete(hit_request)
+    hits = 2000
+    start = time.perf_counter()
+    for _ in range(hits):
+        cached.complete(hit_request)
+    per_hit = (time.perf_counter() - start) / hits
+    tokens = len(stored.samples[0].tokens)
+    _row(f"cache hit (1 sample, {tokens} tokens)", f"{per_hit * 1e6:8.1f} us per call")
+    cached.close()
+
+
+def _cli_rerun(cache_file: Path) -> None:
+    """Time `nsplan llm complete` twice in fresh processes: generated, then from the cache."""
+    env = dict(os.environ, NSPLAN_CACHE=str(cache_file))
+    argv = [
+        sys.executable,
+        "-m",
+        "nsplan",
+        "llm",
+        "complete",
+        "Say hello.",
+        "--max-tokens",
+        "32",
+    ]
+    times = []
+    for _ in range(2):
+        start = time.perf_counter()
+        subprocess.run(argv, env=env, check=True, capture_output=True)
+        times.append(time.perf_counter() - start)
+    _row("`nsplan llm complete`, first run", f"{times[0]:8.3f} s (start, load, generate)")
+    _row("`nsplan llm complete`, cached rerun", f"{times[1]:8.3f} s (start, lookup)")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--no-parallel", action="store_true", help="skip the parallel-slot run")
+    args = parser.parse_args()
+    rng = random.Random(0)  # one stream, drawn in this order, so every run sends the same prompts
+    _row("machine", f"{os.cpu_count()} CPUs; load average {_load()}")
+    _row("model", f"{find_embedded_model().name}, threads={args.threads}")
+    model = _first_samples(args.threads)
+    _prompt_processing(model, rng, args.repeat)
+    _generation(model, rng, args.repeat)
+    _n_samples(model, rng, args.threads, parallel=not args.no_parallel)
     with tempfile.TemporaryDirectory() as tmp:
         cache_file = Path(tmp) / "bench.sqlite3"
-        cached = CachedModel(_model(args.threads), LLMCache(cache_file))
-        hit_request = LLMRequest(prompt="Once upon a time", max_tokens=128, temperature=0.8)
-        stored = cached.complete(hit_request)
-        hits = 2000
-        start = time.perf_counter()
-        for _ in range(hits):
-            cached.complete(hit_request)
-        per_hit = (time.perf_counter() - start) / hits
-        tokens = len(stored.samples[0].tokens)
-        _row(f"cache hit (1 sample, {tokens} tokens)", f"{per_hit * 1e6:8.1f} us per call")
-        cached.close()
-
-        env = dict(os.environ, NSPLAN_CACHE=str(cache_file))
-        argv = [
-            sys.executable,
-            "-m",
-            "nsplan",
-            "llm",
-            "complete",
-            "Say hello.",
-            "--max-tokens",
-            "32",
-        ]
-        times = []
-        for _ in range(2):
-            start = time.perf_counter()
-            subprocess.run(argv, env=env, check=True, capture_output=True)
-            times.append(time.perf_counter() - start)
-        _row("`nsplan llm complete`, first run", f"{times[0]:8.3f} s (start, load, generate)")
-        _row("`nsplan llm complete`, cached rerun", f"{times[1]:8.3f} s (start, lookup)")
+        _cache_hit(args.threads, cache_file)
+        _cli_rerun(cache_file)
     _row("load average after", _load())
     return 0
 

@@ -24,7 +24,7 @@ Two levels, both with the embedded SmolLM2 and Fast Downward nowhere in the loop
 Configurations: ``base-none`` (adapter off, no grammar), ``base-grammar`` (adapter off, plan
 grammar), ``tuned`` (the shipped adapter, plan grammar), ``tuned-none`` (adapter, no grammar).
 Results are JSON lines appended to ``--out`` (a rerun skips what is there); ``--summary``
-prints the Markdown tables the README shows.
+prints the Markdown tables the README shows (``policy_summary.py``).
 
     python benchmarks/bench_policy.py --level sub --configs base-grammar,tuned --sizes 2,4,6 \\
         --out benchmarks/results/policy-sub-heldout.jsonl
@@ -40,7 +40,6 @@ import argparse
 import json
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
@@ -239,150 +238,6 @@ def run_problem(args: argparse.Namespace, config: str) -> None:
                     print(json.dumps(record), flush=True)
 
 
-def _share(values: list[float]) -> str:
-    return f"{sum(values) / len(values):.2f}" if values else "-"
-
-
-def _distinct(rows: list[dict[str, Any]], field: str) -> tuple[list[dict[str, Any]], bool]:
-    """Keep one row per content hash; tell whether some rows carry none (older files)."""
-    seen: set[str] = set()
-    out = []
-    unchecked = False
-    for r in rows:
-        digest = r.get(field)
-        if digest is None:
-            unchecked = True
-            digest = f"unchecked:{r['key']}"
-        if digest not in seen:
-            seen.add(digest)
-            out.append(r)
-    return out, unchecked
-
-
-_UNCHECKED = (
-    "\n`*`: rows without a content hash, recorded before the held-out selection: they may "
-    "repeat a problem or be one the adapter was trained on."
-)
-
-
-def _recheck(rows: list[dict[str, Any]], trained: frozenset[str]) -> list[dict[str, Any]]:
-    """Hash the problems of rows recorded without a hash; drop those the adapter saw.
-
-    Only whole problems: a sub-problem row's hash needs its problem's sub-problems (and the
-    adapter's), which takes minutes.
-    """
-    from nsplan.model import problem_hash
-    from nsplan.policy.data import load_generated
-
-    out = []
-    for r in rows:
-        if r["level"] == "problem" and "problem_hash" not in r:
-            digest = problem_hash(load_generated(r["domain"], r["n"], 0, r["index"]))
-            if digest in trained:
-                continue
-            r = {**r, "problem_hash": digest}
-        out.append(r)
-    return out
-
-
-def summary(
-    paths: list[Path], parts: int | None = None, trained: frozenset[str] | None = None
-) -> str:
-    """Return the Markdown tables of results files (sub-problems ``part < parts`` only).
-
-    Each cell counts distinct problems (by content hash), so a problem generated twice or
-    run twice counts once. ``trained``: re-read problem rows recorded without a hash, and
-    leave out those whose problem is in it (``--recheck``).
-    """
-    rows = [
-        json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()
-    ]
-    if trained is not None:
-        rows = _recheck(rows, trained)
-    if parts is not None:
-        rows = [r for r in rows if r["level"] != "sub" or r["part"] < parts]
-    out = []
-    any_unchecked = any_late = False
-    selection = {(r["domain"], r["n"], r["wanted"]): r for r in rows if r["level"] == "selection"}
-    none_found = {(d, n) for (d, n, _), r in selection.items() if r["found"] == 0}
-    if selection:
-        out.append("| domain | n | held-out problems wanted | distinct held-out found |")
-        out.append("|---|---|---|---|")
-        for (domain, n, _), r in sorted(selection.items()):
-            out.append(
-                f"| {domain} | {n} | {r['wanted']} | {r['found']} "
-                f"(first {r['scanned']} indices of seed 0) |"
-            )
-    sub: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        if r["level"] == "sub":
-            sub[(r["config"], r["domain"], r["n"])].append(r)
-    if sub:
-        if out:
-            out.append("")
-        out.append(
-            "| config | domain | n | sub-problems | applicable share | tree holds a "
-            "solution | pure MCTS success |"
-        )
-        out.append("|---|---|---|---|---|---|---|")
-        for (config, domain, n), all_rs in sorted(sub.items()):
-            rs, unchecked = _distinct(all_rs, "sub_hash")
-            any_unchecked |= unchecked
-            mark = "*" if unchecked else ""
-            checked = sum(r["checked"] for r in rs)
-            accepted = sum(r["applicable_share"] * r["checked"] for r in rs)
-            share = f"{accepted / checked:.2f} ({round(accepted)}/{checked})" if checked else "-"
-            trees = sum(r["tree_solution"] for r in rs)
-            pure = sum(r["pure"] for r in rs)
-            out.append(
-                f"| {config} | {domain} | {n} | {len(rs)}{mark} | {share} | "
-                f"{trees}/{len(rs)} | {pure}/{len(rs)} |"
-            )
-    prob: dict[tuple[str, str, str], dict[int, list[dict[str, Any]]]] = defaultdict(
-        lambda: defaultdict(list)
-    )
-    for r in rows:
-        if r["level"] == "problem":
-            prob[(r["config"], r["method"], r["domain"])][r["n"]].append(r)
-    if prob:
-        sizes = sorted({n for v in prob.values() for n in v})
-        if out:
-            out.append("")
-        out.append(
-            "| config | method | domain | " + " | ".join(f"n={n}" for n in sizes) + " | all |"
-        )
-        out.append("|---|---|---|" + "---|" * (len(sizes) + 1))
-        for (config, method, domain), by_n in sorted(prob.items()):
-            cells = []
-            wins = total = 0
-            marked = False
-            for n in sizes:
-                rs, unchecked = _distinct(by_n.get(n, []), "problem_hash")
-                marked |= unchecked
-                if not rs:
-                    cells.append("0/0" if (domain, n) in none_found else "-")
-                    continue
-                won = sum(bool(r["pure"]) for r in rs)
-                wins, total = wins + won, total + len(rs)
-                late = sum(r.get("status") == "timeout" for r in rs)
-                any_late |= bool(late)
-                cells.append(
-                    f"{won}/{len(rs)}{'*' if unchecked else ''}"
-                    + (f" ({late} t/o)" if late else "")
-                )
-            any_unchecked |= marked
-            out.append(
-                f"| {config} | {method} | {domain} | "
-                + " | ".join(cells)
-                + f" | {wins}/{total}{'*' if marked else ''} |"
-            )
-    if any_late:
-        out.append("\n`t/o`: runs stopped by the time limit (`--time-limit`), counted as failures.")
-    if any_unchecked:
-        out.append(_UNCHECKED)
-    return "\n".join(out)
-
-
 def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--level", choices=("sub", "problem"), default="sub")
@@ -418,6 +273,10 @@ def main(argv: list[str]) -> int:
         help="summary: hash old problem rows, drop those the shipped adapter was trained on",
     )
     args = p.parse_args(argv)
+    # The sibling module, however this script is run (as a file, with -m, or loaded by path).
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from policy_summary import summary
+
     if args.summary is not None:
         from nsplan.policy.heldout import shipped_training_hashes
 
