@@ -85,6 +85,7 @@ def _wrap(
         max_depth=p["max_depth"],
         subgoal_time_s=p["subgoal_time"],
         eliminate=p["eliminate"],
+        rescue=p.get("rescue", False),
         val=p["val"],
         ledger=ledger,
         name=name,

@@ -17,13 +17,15 @@ Defaults and the paper. ``mcts`` and ``mcts-nodecomp`` default to the paper's co
 (sec. IV-B, V-A): no symbolic fallback, one round of ``ns`` samples (no re-sampling),
 temperature 0.0, no re-split of a failed subgoal, the joined plan kept as it is. nsplan's
 improvements are parameters that a label then names: ``fallback=symbolic``,
-``resample-rounds=1``, ``temperature=0.7``, ``max-depth=2``, ``eliminate=true``. The one
-default that differs from the paper for every model method is ``grammar``/``constrain``
-(constrained decoding; the paper's GPT-4o had none): ``grammar=false``/``constrain=none``
-turns it off. ``symbolic`` defaults to nsplan's own subgoal planner (``planner=auto``: an
-in-process search, then Fast Downward) with re-split (``max-depth=2``) and redundant-step
-elimination; ``PAPER_SYMBOLIC`` is the paper's reading (Fast Downward per subgoal, nothing
-else), the spec ``--preset paper`` uses. docs/bench.md lists every difference.
+``resample-rounds=1``, ``temperature=0.7``, ``max-depth=2``, ``eliminate=true``,
+``rescue=true`` (a dead end the backtracking did not undo: the goal planned undivided
+from the last state that is no dead end). The one default that differs from the paper for
+every model method is ``grammar``/``constrain`` (constrained decoding; the paper's GPT-4o
+had none): ``grammar=false``/``constrain=none`` turns it off. ``symbolic`` defaults to
+nsplan's own subgoal planner (``planner=auto``: an in-process search, then Fast Downward)
+with re-split (``max-depth=2``), redundant-step elimination and the dead-end rescue;
+``PAPER_SYMBOLIC`` is the paper's reading (Fast Downward per subgoal, nothing else), the
+spec ``--preset paper`` uses. docs/bench.md lists every difference.
 
 Budget shares. A method with a symbolic fallback (``symbolic`` and ``auto``, whose subgoal
 planner can take the undivided goal; ``mcts`` with ``fallback=symbolic``) gives its model
@@ -76,7 +78,7 @@ _ALIASES = tuple(sorted(FD_CONFIGS))
 _DECOMP = Param(str, "llm", ("llm", "agenda", "none"))
 
 
-def _common(*, max_depth: int, eliminate: bool) -> dict[str, Param]:
+def _common(*, max_depth: int, eliminate: bool, rescue: bool) -> dict[str, Param]:
     return {
         "max_depth": Param(int, max_depth, low=0, high=20),
         "subgoal_time": Param(float, None, low=1e-3, high=1e9),
@@ -84,14 +86,15 @@ def _common(*, max_depth: int, eliminate: bool) -> dict[str, Param]:
         "grammar": Param(bool, True),
         "val": Param(str, None),
         "eliminate": Param(bool, eliminate),
+        "rescue": Param(bool, rescue),
     }
 
 
 #: nsplan's own pipeline defaults (symbolic, auto): re-split a failed subgoal, drop
 #: redundant steps of the joined plan.
-_COMMON = _common(max_depth=2, eliminate=True)
+_COMMON = _common(max_depth=2, eliminate=True, rescue=True)
 #: The paper's MCTS LLM planner: no re-split, the joined plan as the sub-plans made it.
-_COMMON_PAPER = _common(max_depth=0, eliminate=False)
+_COMMON_PAPER = _common(max_depth=0, eliminate=False, rescue=False)
 _MCTS: dict[str, Param] = {
     "ns": Param(int, 5, low=1, high=1000),
     "iterations": Param(int, 1000, low=1, high=100_000_000),
@@ -110,7 +113,9 @@ _SHARE = Param(float, DECOMPOSITION_SHARE, low=0.01, high=1.0)
 #: The paper's Symbolic LLM planner: the model decomposes, Fast Downward (lama-first, a
 #: complete satisficing configuration: the paper names none for its subgoal planner, and
 #: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else.
-PAPER_SYMBOLIC = "symbolic:decomposition-share=1,eliminate=false,max-depth=0,planner=fd"
+PAPER_SYMBOLIC = (
+    "symbolic:decomposition-share=1,eliminate=false,max-depth=0,planner=fd,rescue=false"
+)
 
 
 @dataclass(frozen=True, slots=True)

@@ -70,7 +70,9 @@ class NeuroSymbolicPlanner:
     (counted in ``fallback_subgoals`` and named in ``PlanResult.fallback``, so pure and
     assisted success stay apart). ``eliminate`` removes redundant steps from the joined plan
     before validation. ``val`` is a VAL binary whose verdict must agree.
-    ``decomposition_share`` (in (0, 1], or None) bounds the decomposition's time when the
+    ``rescue``: when a dead end is left that backtracking did not undo, plan the goal
+    undivided from the last state that is no dead end (nsplan's; the paper has no such
+    step). ``decomposition_share`` (in (0, 1], or None) bounds the decomposition's time when the
     undivided goal can be planned without it (see the module docstring). ``ledger`` is the
     method's usage ledger: the result's usage is what it booked during the call (None
     without one).
@@ -86,6 +88,7 @@ class NeuroSymbolicPlanner:
         subgoal_time_s: float | None = None,
         fallback: Planner | None = None,
         backtracks: int = 3,
+        rescue: bool = False,
         pre_ground: bool = True,
         eliminate: bool = True,
         val: str | None = None,
@@ -112,6 +115,7 @@ class NeuroSymbolicPlanner:
             backtracks=backtracks,
             decomposition_share=decomposition_share,
             clock=clock,
+            rescue=rescue,
         )
         self._pre_ground = pre_ground
         self._eliminate = eliminate

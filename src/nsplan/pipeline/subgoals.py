@@ -5,7 +5,9 @@ Sub-problem ``P_i = (s_i, S_{i+1})`` goes to the subgoal planner; its plan is ap
 sub-problem the subgoal planner cannot finish within its budget is decomposed again from
 ``s_i`` by the re-decomposer and its parts are solved in turn, up to ``max_depth`` levels;
 what is still unsolved goes to the fallback planner. An intermediate subgoal proven
-unreachable is skipped, and a dead end left by the previous sub-plan is backtracked out of.
+unreachable is skipped, and a dead end left by the previous sub-plan is backtracked out of;
+with ``rescue`` on, a dead end that backtracking did not undo makes the loop plan the goal
+undivided from the last state that is no dead end.
 Everything is booked in the run's ``SolveRun`` (``nsplan.pipeline.trace``).
 """
 
@@ -53,6 +55,7 @@ class SubgoalLoop:
         backtracks: int,
         decomposition_share: float | None,
         clock: Callable[[], float],
+        rescue: bool = False,
     ) -> None:
         self.subgoal_planner = subgoal_planner
         self.redecomposer = redecomposer
@@ -62,6 +65,7 @@ class SubgoalLoop:
         self._backtracks = backtracks
         self.decomposition_share = decomposition_share
         self._clock = clock
+        self.rescue = rescue
 
     def run_sequence(
         self, run: SolveRun, init: State, subgoals: tuple[Subgoal, ...]
@@ -101,9 +105,13 @@ class SubgoalLoop:
                 i += 1
                 continue
             if not (dead_end and marks and backtracks < self._backtracks):
+                if dead_end and self.rescue and i == len(subgoals) - 1:
+                    return self._undivided(run, states, marks, subgoals[-1])
                 return None
             backtracks += 1
-            del run.plans[marks.pop() :]
+            undo = marks.pop()
+            del run.plans[undo:]
+            del run.statuses[undo:]
             states.pop()
             run.subgoals.append(
                 {
@@ -118,6 +126,35 @@ class SubgoalLoop:
             run.clear_failure()
             run.backtracks += 1
         return states[-1]
+
+    def _undivided(
+        self, run: SolveRun, states: list[State], marks: list[int], goal: Subgoal
+    ) -> State | None:
+        """Plan the goal undivided from the last state that is no dead end (the rescue).
+
+        The sub-plans that led into the dead end are undone back to the latest reached
+        state from which the goal is still reachable ignoring deletes, and the goal is
+        planned from there in one piece by the subgoal planner (then, if that fails too,
+        from the initial state), so decomposing never loses a problem that the undivided
+        planner solves within the time left. Each attempt is a subgoal record of its own
+        (``action`` "undivided") and counted in ``run.rescues``.
+        """
+        starts = [k for k in range(len(states) - 1, 0, -1) if _may_reach(run, states[k], goal)]
+        for k in dict.fromkeys([*starts[:1], 0]):
+            if k < len(marks):  # undo the sub-plans made after states[k]
+                del run.plans[marks[k] :]
+                del run.statuses[marks[k] :]
+            run.clear_failure()
+            run.rescues += 1
+            first = len(run.subgoals)
+            reached = self.achieve(run, states[k], goal, depth=self.max_depth, parent=None)
+            run.subgoals[first]["rescue"] = (
+                f"the goal planned undivided from the state after {k} sub-plan(s): the "
+                "sub-plans after it led into a dead end"
+            )
+            if reached is not None:
+                return reached
+        return None
 
     def decomposition_time(self, run: SolveRun) -> float | None:
         """Return the seconds a decomposition may spend now: what is left, or its share."""
@@ -341,3 +378,21 @@ def _mentions_timeout(text: str) -> bool:
     text, a sub-planner's message); the loop's own time failures say so by value.
     """
     return "time limit" in text or "timeout" in text
+
+
+def _may_reach(run: SolveRun, state: State, goal: Subgoal) -> bool:
+    """Tell whether ``goal`` may be reachable from ``state``: true unless the delete
+    relaxation proves it is not (derived predicates are not checked: always true)."""
+    if run.task.domain.axioms:
+        return True
+    sub = make_subtask(run.task, state, goal, name=f"{run.task.name}-rescue")
+    try:
+        actions = sub.ground_all()
+    except NsplanError:
+        return True
+    reachable = set(state)
+    for action in actions:
+        reachable |= action.add
+        for effect in action.conditional:
+            reachable |= effect.add
+    return all(lit.atom in reachable for lit in goal if lit.positive)

@@ -96,6 +96,8 @@ class SolveRun:
     symbolic_subgoals: int = 0
     redecompositions: int = 0
     backtracks: int = 0
+    #: Times the goal was planned undivided after a dead end (``rescue``).
+    rescues: int = 0
     fallbacks: list[str] = field(default_factory=list)
     failure_stage: str | None = None
     failure_reason: str | None = None
@@ -160,6 +162,7 @@ def run_stats(
         "fallback_subgoals": run.fallback_subgoals,
         "redecompositions": run.redecompositions,
         "backtracks": run.backtracks,
+        "rescues": run.rescues,
     }
 
 
