@@ -79,8 +79,8 @@ def test_the_rescue_plans_the_goal_undivided_from_the_last_state_that_is_no_dead
 
 
 def test_the_rescue_is_nsplans_option_and_off_in_the_papers_configurations() -> None:
-    """``rescue`` is a named parameter: on for symbolic and auto, off for the MCTS methods
-    (the paper's defaults) and in ``PAPER_SYMBOLIC``."""
+    """``rescue`` and ``backtracks`` are named parameters: on for symbolic and auto, off for
+    the MCTS methods (the paper's defaults) and in ``PAPER_SYMBOLIC``."""
     from nsplan.pipeline.methods import PAPER_SYMBOLIC, resolve_method
 
     assert resolve_method("symbolic").params["rescue"] is True
@@ -88,6 +88,10 @@ def test_the_rescue_is_nsplans_option_and_off_in_the_papers_configurations() -> 
     assert resolve_method("mcts").params["rescue"] is False
     assert resolve_method("mcts-nodecomp").params["rescue"] is False
     assert resolve_method(PAPER_SYMBOLIC).params["rescue"] is False
+    # Backtracking out of a dead end is nsplan's too: the paper's configurations have none.
+    assert resolve_method("symbolic").params["backtracks"] == 3
+    assert resolve_method("mcts").params["backtracks"] == 0
+    assert resolve_method(PAPER_SYMBOLIC).params["backtracks"] == 0
 
 
 @pytest.mark.slow
@@ -103,5 +107,6 @@ def test_barman_new_seed_9191_is_no_longer_lost_to_a_dead_end() -> None:
     assert result.status is not Status.UNSOLVABLE
     assert result.plan is not None and validate(task, result.plan).valid
     assert result.stats["rescues"] >= 1
-    paper = make_method("symbolic:decomposer=agenda,rescue=false").solve(task, Budget(time_s=120))
+    without = "symbolic:decomposer=agenda,rescue=false"
+    paper = make_method(without).solve(task, Budget(time_s=120))
     assert paper.plan is None  # the failure the rescue exists for

@@ -86,6 +86,7 @@ def _wrap(
         subgoal_time_s=p["subgoal_time"],
         eliminate=p["eliminate"],
         rescue=p.get("rescue", False),
+        backtracks=p.get("backtracks", 0),
         val=p["val"],
         ledger=ledger,
         name=name,

@@ -18,8 +18,10 @@ Defaults and the paper. ``mcts`` and ``mcts-nodecomp`` default to the paper's co
 temperature 0.0, no re-split of a failed subgoal, the joined plan kept as it is. nsplan's
 improvements are parameters that a label then names: ``fallback=symbolic``,
 ``resample-rounds=1``, ``temperature=0.7``, ``max-depth=2``, ``eliminate=true``,
-``rescue=true`` (a dead end the backtracking did not undo: the goal planned undivided
-from the last state that is no dead end). The one default that differs from the paper for
+``backtracks=3`` (a subgoal proven unreachable from the state the previous sub-plan left
+undoes that sub-plan and merges the two, up to 3 times), ``rescue=true`` (a dead end the
+backtracking did not undo: the goal planned undivided from the last state that is no dead
+end). The one default that differs from the paper for
 every model method is ``grammar``/``constrain`` (constrained decoding; the paper's GPT-4o
 had none): ``grammar=false``/``constrain=none`` turns it off. ``symbolic`` defaults to
 nsplan's own subgoal planner (``planner=auto``: an in-process search, then Fast Downward)
@@ -78,7 +80,9 @@ _ALIASES = tuple(sorted(FD_CONFIGS))
 _DECOMP = Param(str, "llm", ("llm", "agenda", "none"))
 
 
-def _common(*, max_depth: int, eliminate: bool, rescue: bool) -> dict[str, Param]:
+def _common(
+    *, max_depth: int, eliminate: bool, rescue: bool, backtracks: int
+) -> dict[str, Param]:
     return {
         "max_depth": Param(int, max_depth, low=0, high=20),
         "subgoal_time": Param(float, None, low=1e-3, high=1e9),
@@ -87,14 +91,15 @@ def _common(*, max_depth: int, eliminate: bool, rescue: bool) -> dict[str, Param
         "val": Param(str, None),
         "eliminate": Param(bool, eliminate),
         "rescue": Param(bool, rescue),
+        "backtracks": Param(int, backtracks, low=0, high=100),
     }
 
 
 #: nsplan's own pipeline defaults (symbolic, auto): re-split a failed subgoal, drop
 #: redundant steps of the joined plan.
-_COMMON = _common(max_depth=2, eliminate=True, rescue=True)
+_COMMON = _common(max_depth=2, eliminate=True, rescue=True, backtracks=3)
 #: The paper's MCTS LLM planner: no re-split, the joined plan as the sub-plans made it.
-_COMMON_PAPER = _common(max_depth=0, eliminate=False, rescue=False)
+_COMMON_PAPER = _common(max_depth=0, eliminate=False, rescue=False, backtracks=0)
 _MCTS: dict[str, Param] = {
     "ns": Param(int, 5, low=1, high=1000),
     "iterations": Param(int, 1000, low=1, high=100_000_000),
@@ -114,7 +119,8 @@ _SHARE = Param(float, DECOMPOSITION_SHARE, low=0.01, high=1.0)
 #: complete satisficing configuration: the paper names none for its subgoal planner, and
 #: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else.
 PAPER_SYMBOLIC = (
-    "symbolic:decomposition-share=1,eliminate=false,max-depth=0,planner=fd,rescue=false"
+    "symbolic:backtracks=0,decomposition-share=1,eliminate=false,max-depth=0,planner=fd,"
+    "rescue=false"
 )
 
 
