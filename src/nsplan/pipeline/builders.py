@@ -19,7 +19,7 @@ from nsplan.mcts import MCTSPlanner, adapter_prompt, planning_examples
 from nsplan.mcts.planner import MODEL_SHARE
 from nsplan.pipeline.auto import AutoPlanner
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
-from nsplan.planners import Budget, PlanResult, make_planner
+from nsplan.planners import Budget, FastDownwardReuse, PlanResult, make_planner
 from nsplan.planners.search import WeightedAStar
 
 if TYPE_CHECKING:
@@ -58,10 +58,17 @@ def _decomposer(
     )
 
 
+def _subgoal_fd(p: dict[str, Any]) -> Planner:
+    """Fast Downward for sub-problems: one translation per problem unless ``translate=each``."""
+    if p["translate"] == "once":
+        return FastDownwardReuse(alias=p["alias"])
+    return make_planner("fd", alias=p["alias"])
+
+
 def _symbolic_planner(p: dict[str, Any]) -> Planner:
     if p["planner"] == "search":
         return WeightedAStar(weight=float("inf"))
-    fd = make_planner("fd", alias=p["alias"])
+    fd = _subgoal_fd(p)
     if p["planner"] == "fd":
         return fd
     return AutoPlanner([fd], improve_states=p.get("improve", 0))
@@ -117,7 +124,7 @@ def build_symbolic(
 def build_auto(
     p: dict[str, Any], model: LanguageModel | None, seed: int, ledger: UsageLedger | None
 ) -> Planner:
-    fd = make_planner("fd", alias=p["alias"])
+    fd = _subgoal_fd(p)
     chain: list[Planner] = []
     if p["mcts"] and model is not None:
         q = dict(p, fallback="none")  # the MCTS parameters are the method's own
@@ -144,7 +151,8 @@ def _mcts_method(
 ) -> Planner:
     model = _need_model(model, f"method {name}")
     symbolic = p["fallback"] == "symbolic"
-    fallback = _symbolic_planner({"planner": "auto", "alias": "lama-first"}) if symbolic else None
+    auto = {"planner": "auto", "alias": "lama-first", "translate": "once"}
+    fallback = _symbolic_planner(auto) if symbolic else None
     share = _model_share() if symbolic else 1.0
     sub = _PerDomainMCTS(p, model, seed, ledger, fallback, model_share=share)
     return _wrap(p, _decomposer(p, model, seed, ledger), sub, ledger, name, has_fallback=symbolic)

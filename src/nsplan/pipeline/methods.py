@@ -7,7 +7,9 @@ and a builder; no import-by-string. Every method is a ``Planner``, and all but `
 - ``fd``: Fast Downward alone on the whole problem (``alias``, default seq-opt-fdss-1).
 - ``symbolic``: decomposition (``decomposer`` llm|agenda|none, default llm) with a symbolic
   subgoal planner: ``planner=auto`` (default: a capped in-process search, then Fast
-  Downward ``alias`` lama-first), ``search`` (in-process only) or ``fd``.
+  Downward ``alias`` lama-first), ``search`` (in-process only) or ``fd``; Fast Downward
+  translates once per problem and runs the search alone per subgoal (``translate=once``)
+  or translates every call (``translate=each``, the paper's).
 - ``auto``: like ``symbolic`` with ``planner=auto``, and the MCTS planner in the chain for
   sub-problems the probe cannot solve when a model is given (``mcts=true``).
 - ``cot``: the chain-of-thought baseline (``nsplan.baselines.cot``).
@@ -115,12 +117,17 @@ _MCTS: dict[str, Param] = {
 #: decomposition that runs out of time fails the run, as in the paper).
 _SHARE = Param(float, DECOMPOSITION_SHARE, low=0.01, high=1.0)
 
+#: How Fast Downward plans sub-problems: ``once`` translates once per problem and runs the
+#: search alone per subgoal (``nsplan.planners.fd_reuse``); ``each`` translates every call.
+_TRANSLATE = Param(str, "once", ("once", "each"))
+
 #: The paper's Symbolic LLM planner: the model decomposes, Fast Downward (lama-first, a
 #: complete satisficing configuration: the paper names none for its subgoal planner, and
-#: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else.
+#: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else;
+#: ``translate=each``: Fast Downward translates every sub-problem, as the paper's did.
 PAPER_SYMBOLIC = (
     "symbolic:backtracks=0,decomposition-share=1,eliminate=false,max-depth=0,planner=fd,"
-    "rescue=false"
+    "rescue=false,translate=each"
 )
 
 
@@ -147,6 +154,7 @@ METHODS: dict[str, _Method] = {
             "planner": Param(str, "auto", ("auto", "search", "fd")),
             "improve": Param(int, 0, low=0, high=1_000_000),
             "alias": Param(str, "lama-first", _ALIASES),
+            "translate": _TRANSLATE,
             "decomposition_share": _SHARE,
             **_COMMON,
         },
@@ -157,6 +165,7 @@ METHODS: dict[str, _Method] = {
         {
             "decomposer": _DECOMP,
             "alias": Param(str, "lama-first", _ALIASES),
+            "translate": _TRANSLATE,
             "mcts": Param(bool, True),
             "decomposition_share": _SHARE,
             **_COMMON,
