@@ -34,7 +34,7 @@ BW = IPC / "blocksworld"
     [
         ("nope", "unknown method 'nope'; known: fd, symbolic"),
         ("symbolic:colour=red", r"unknown parameter\(s\) colour; valid: alias"),
-        ("symbolic:decomposer=magic", "decomposer must be one of llm, agenda, none"),
+        ("symbolic:decomposer=magic", "decomposer must be one of llm, agenda, landmarks, none"),
         ("symbolic:max_depth=two", "max[-_]depth='two' is not a valid int"),
         ("symbolic:decomposer", "'decomposer' is not key=value"),
         ("mcts:ns=three", "ns='three' is not a valid int"),

@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         help=f"one of {', '.join(METHODS)}, "
         "optionally with :key=value parameters (default symbolic)",
     )
-    p.add_argument("--decomposer", choices=("llm", "agenda", "none"))
+    p.add_argument("--decomposer", choices=("llm", "agenda", "landmarks", "none"))
     p.add_argument("--llm", metavar="SPEC", help="language model spec (default: embedded)")
     p.add_argument("--alias", metavar="NAME", help="Fast Downward alias for fd/the subgoal planner")
     p.add_argument(

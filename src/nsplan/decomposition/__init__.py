@@ -8,7 +8,8 @@
 
 Every decomposer has the same signature (``base``): the language model as world model
 (``llm``, paper III-B, with its one-shot ``examples``), the goal agenda of Koehler and
-Hoffmann (``agenda``, no model) and none at all.
+Hoffmann (``agenda``, no model), the agenda refined by ordered landmarks (``landmarks``, no
+model) and none at all.
 """
 
 from nsplan.decomposition.agenda import AgendaDecomposer
@@ -19,6 +20,7 @@ from nsplan.decomposition.examples import (
     decomposition_example,
     subgoals_from_plan,
 )
+from nsplan.decomposition.landmarks import LandmarkDecomposer
 from nsplan.decomposition.llm import LLMDecomposer, parse_subgoal_lines
 
 __all__ = [
@@ -27,6 +29,7 @@ __all__ = [
     "Decomposition",
     "DecompositionExample",
     "LLMDecomposer",
+    "LandmarkDecomposer",
     "NoDecomposer",
     "build_example",
     "decomposition_example",

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 from nsplan.baselines.cot import CoTPlanner
 from nsplan.decomposition.agenda import AgendaDecomposer
 from nsplan.decomposition.base import Decomposer, NoDecomposer
+from nsplan.decomposition.landmarks import LandmarkDecomposer
 from nsplan.errors import ConfigError
 from nsplan.mcts import MCTSPlanner, adapter_prompt, planning_examples
 from nsplan.mcts.planner import MODEL_SHARE
@@ -49,6 +50,8 @@ def _decomposer(
 ) -> Decomposer:
     if p["decomposer"] == "agenda":
         return AgendaDecomposer(merge_steps=p["merge"])
+    if p["decomposer"] == "landmarks":
+        return LandmarkDecomposer(agenda=AgendaDecomposer(merge_steps=p["merge"]))
     if p["decomposer"] == "none":
         return NoDecomposer()
     from nsplan.decomposition.llm import LLMDecomposer

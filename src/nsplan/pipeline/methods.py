@@ -5,8 +5,8 @@ and a builder; no import-by-string. Every method is a ``Planner``, and all but `
 ``NeuroSymbolicPlanner``s, so the harness records the same stats and trace for each:
 
 - ``fd``: Fast Downward alone on the whole problem (``alias``, default seq-opt-fdss-1).
-- ``symbolic``: decomposition (``decomposer`` llm|agenda|none, default llm) with a symbolic
-  subgoal planner: ``planner=auto`` (default: a capped in-process search, then Fast
+- ``symbolic``: decomposition (``decomposer`` llm|agenda|landmarks|none, default llm) with
+  a symbolic subgoal planner: ``planner=auto`` (default: a capped in-process search, then Fast
   Downward ``alias`` lama-first), ``search`` (in-process only) or ``fd``; Fast Downward
   translates once per problem and runs the search alone per subgoal (``translate=once``)
   or translates every call (``translate=each``, the paper's).
@@ -79,7 +79,7 @@ __all__ = [
 #: Fast Downward configurations a method's ``alias`` may name (checked before any run: an
 #: unknown one would otherwise fail every run of the method, one record at a time).
 _ALIASES = tuple(sorted(FD_CONFIGS))
-_DECOMP = Param(str, "llm", ("llm", "agenda", "none"))
+_DECOMP = Param(str, "llm", ("llm", "agenda", "landmarks", "none"))
 
 
 def _common(
