@@ -19,6 +19,7 @@ from nsplan.errors import ConfigError
 from nsplan.mcts import MCTSPlanner, adapter_prompt, planning_examples
 from nsplan.mcts.planner import MODEL_SHARE
 from nsplan.pipeline.auto import AutoPlanner
+from nsplan.pipeline.improve import PlanImprover
 from nsplan.pipeline.planner import DECOMPOSITION_SHARE, NeuroSymbolicPlanner
 from nsplan.planners import Budget, FastDownwardReuse, PlanResult, make_planner
 from nsplan.planners.search import WeightedAStar
@@ -88,6 +89,7 @@ def _wrap(
 ) -> NeuroSymbolicPlanner:
     """Build the pipeline; ``has_fallback``: a symbolic planner can take the undivided goal."""
     share = p.get("decomposition_share", DECOMPOSITION_SHARE) if has_fallback else None
+    reoptimize = p.get("reoptimize_time", 0.0)
     return NeuroSymbolicPlanner(
         decomposer,
         sub,
@@ -100,6 +102,7 @@ def _wrap(
         val=p["val"],
         ledger=ledger,
         name=name,
+        improver=PlanImprover(reoptimize) if reoptimize > 0 else None,
     )
 
 

@@ -121,13 +121,22 @@ _SHARE = Param(float, DECOMPOSITION_SHARE, low=0.01, high=1.0)
 #: search alone per subgoal (``nsplan.planners.fd_reuse``); ``each`` translates every call.
 _TRANSLATE = Param(str, "once", ("once", "each"))
 
+#: Seconds of plan-neighbourhood re-optimisation after the joined plan validates
+#: (``nsplan.pipeline.improve``; 0 = off), at most a tenth of the time limit and what is
+#: left of it. A quarter second finds most of what 2 s finds on the paper domains (the
+#: 2-step windows Gripper-new and Barman-new gain from are re-planned in the first 0.1 s;
+#: benchmarks/bench_improve.py). Named ``reoptimize-time`` so that it is not read as
+#: ``improve``, the auto probe's A* state cap.
+_REOPTIMIZE = Param(float, 0.25, low=0.0, high=1e6)
+
 #: The paper's Symbolic LLM planner: the model decomposes, Fast Downward (lama-first, a
 #: complete satisficing configuration: the paper names none for its subgoal planner, and
-#: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else;
-#: ``translate=each``: Fast Downward translates every sub-problem, as the paper's did.
+#: seq-opt-fdss-1's time slices need 12 s per call) solves every subgoal, nothing else
+#: (``reoptimize-time=0``: the joined plan is not improved); ``translate=each``: Fast
+#: Downward translates every sub-problem, as the paper's did.
 PAPER_SYMBOLIC = (
     "symbolic:backtracks=0,decomposition-share=1,eliminate=false,max-depth=0,planner=fd,"
-    "rescue=false,translate=each"
+    "reoptimize-time=0,rescue=false,translate=each"
 )
 
 
@@ -156,6 +165,7 @@ METHODS: dict[str, _Method] = {
             "alias": Param(str, "lama-first", _ALIASES),
             "translate": _TRANSLATE,
             "decomposition_share": _SHARE,
+            "reoptimize_time": _REOPTIMIZE,
             **_COMMON,
         },
         build_symbolic,
@@ -168,6 +178,7 @@ METHODS: dict[str, _Method] = {
             "translate": _TRANSLATE,
             "mcts": Param(bool, True),
             "decomposition_share": _SHARE,
+            "reoptimize_time": _REOPTIMIZE,
             **_COMMON,
             **_MCTS,
         },

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from nsplan.decomposition.base import Decomposer, Decomposition
@@ -49,6 +50,7 @@ from nsplan.planners.base import Budget, PlanResult, Status, UsageMark
 if TYPE_CHECKING:
     from nsplan.llm import UsageLedger
     from nsplan.model import Plan, State, Task
+    from nsplan.pipeline.improve import Improvement, PlanImprover
     from nsplan.planners.base import ModelUsage, Planner
 
 __all__ = ["DECOMPOSITION_SHARE", "STATS_KEYS", "TRACE_SCHEMA", "NeuroSymbolicPlanner"]
@@ -75,7 +77,9 @@ class NeuroSymbolicPlanner:
     step). ``decomposition_share`` (in (0, 1], or None) bounds the decomposition's time when the
     undivided goal can be planned without it (see the module docstring). ``ledger`` is the
     method's usage ledger: the result's usage is what it booked during the call (None
-    without one).
+    without one). ``improver`` (a ``PlanImprover``, or None) re-plans windows of the
+    validated plan within its share of the time left (stats ``improved_steps``,
+    ``time_improvement_s``; the trace's ``improvement``).
     """
 
     def __init__(
@@ -95,6 +99,7 @@ class NeuroSymbolicPlanner:
         ledger: UsageLedger | None = None,
         name: str = "symbolic",
         decomposition_share: float | None = None,
+        improver: PlanImprover | None = None,
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if max_depth < 0:
@@ -119,6 +124,7 @@ class NeuroSymbolicPlanner:
         )
         self._pre_ground = pre_ground
         self._eliminate = eliminate
+        self._improver = improver
         self._val = val
         self._ledger = ledger
         self._name = name
@@ -172,13 +178,49 @@ class NeuroSymbolicPlanner:
                 run.fail("validation", verdict["describe"])
         time_validation = self._clock() - t_val
         valid = verdict is not None and bool(verdict["valid"])
+        improvement = None
+        if valid and verdict is not None and self._improver is not None:
+            plan, verdict, improvement = self._improve(self._improver, run, task, plan, verdict)
         usage = self._usage(run, mark)
         stats = run_stats(run, time_validation, usage)
-        trace = run_trace(self._head(run), run, plan if valid else None, raw_length, verdict, stats)
+        stats["improved_steps"] = improvement.improved_steps if improvement is not None else 0
+        stats["time_improvement_s"] = improvement.time_s if improvement is not None else 0.0
+        trace = run_trace(
+            self._head(run),
+            run,
+            plan if valid else None,
+            raw_length,
+            verdict,
+            stats,
+            improvement.to_record() if improvement is not None else None,
+        )
         optimal = valid and self._optimal(run, task, decomposition, plan)
         return self._result(
             run, start, plan if valid else None, verdict, stats, trace, usage, optimal=optimal
         )
+
+    def _improve(
+        self,
+        improver: PlanImprover,
+        run: SolveRun,
+        task: Task,
+        plan: Plan,
+        verdict: dict[str, Any],
+    ) -> tuple[Plan, dict[str, Any], Improvement]:
+        """Improve the validated plan within the improver's share of the time left.
+
+        The improver validates its plan itself; the verdict is made again for the improved
+        plan (VAL's too when given), and should that ever fail the validated plan is kept.
+        """
+        t0 = self._clock()
+        improvement = improver.improve(task, plan, improver.allowance(run.limit_s, run.remaining()))
+        if improvement.plan is not plan:
+            better = validate_plan(task, improvement.plan, self._val)
+            if better["valid"]:
+                plan, verdict = improvement.plan, better
+            else:
+                improvement = replace(improvement, plan=plan, stopped="invalid")
+        return plan, verdict, replace(improvement, time_s=self._clock() - t0)
 
     def _usage(self, run: SolveRun, mark: UsageMark | None) -> ModelUsage | None:
         """Read what the ledger booked during this run; keep this run's failed calls."""

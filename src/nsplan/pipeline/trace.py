@@ -183,9 +183,15 @@ def run_trace(
     raw_length: int,
     verdict: dict[str, Any] | None,
     stats: dict[str, int | float],
+    improvement: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Return the run's trace (``TRACE_SCHEMA``); ``plan`` is the validated plan or None."""
+    """Return the run's trace (``TRACE_SCHEMA``); ``plan`` is the validated plan or None.
+
+    ``improvement`` is the plan improver's record (None: no improver); the steps it saved
+    are not counted as eliminated.
+    """
     task = run.task
+    improved = improvement["improved_steps"] if improvement is not None else 0
     return {
         "schema": TRACE_SCHEMA,
         "method": head.method,
@@ -196,8 +202,9 @@ def run_trace(
         "subgoals": run.subgoals,
         "aggregation": {
             "joined_length": raw_length,
-            "eliminated": raw_length - len(plan) if plan is not None else None,
+            "eliminated": raw_length - len(plan) - improved if plan is not None else None,
         },
+        "improvement": improvement,
         "validation": verdict,
         "verdict": {
             "success": plan is not None,
