@@ -30,7 +30,7 @@ from nsplan.planners import (
 )
 from nsplan.planners.fd_reuse import TRANSLATE_OPTIONS
 from nsplan.planners.fd_sas import SASEncodingError, SASTask
-from planners.planner_support import blocks_task
+from planners.planner_support import SMALL, blocks_task, shared_task
 
 #: (domain, n): small generated problems of the three paper domains.
 DOMAINS = [("blocksworld-new", 4), ("gripper-new", 3), ("barman-new", 2)]
@@ -95,6 +95,24 @@ def test_kept_translation_agrees_with_translating_each_call(
         if alias == "seq-opt-lmcut":
             assert a.plan is not None and b.plan is not None
             assert len(a.plan) == len(b.plan)
+        translations.append(b.details["translate"]["translation"])
+    assert translations == ["fresh", "kept", "kept"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("folder", "problem"), SMALL, ids=[f for f, _ in SMALL])
+def test_kept_translation_agrees_on_the_shared_fixtures(
+    fd_driver: Path, workdir_root: Path, folder: str, problem: str
+) -> None:
+    """Derived predicates (lights), conditional effects (briefcase), typed logistics..."""
+    task = shared_task(folder, problem)
+    each, once = _planners(fd_driver, workdir_root, "lama-first")
+    translations = []
+    for state, goal in _subproblems(task):
+        a = solve_subproblem(each, task, state, goal, Budget(60))
+        b = solve_subproblem(once, task, state, goal, Budget(60))
+        assert a.status is b.status, (a.message, b.message)
+        _check(task, state, goal, b)
         translations.append(b.details["translate"]["translation"])
     assert translations == ["fresh", "kept", "kept"]
 
