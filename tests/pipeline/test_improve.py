@@ -167,3 +167,46 @@ def test_the_paper_configuration_does_not_improve() -> None:
     assert resolve_method("auto:reoptimize-time=1.5").params["reoptimize_time"] == 1.5
     with pytest.raises(ConfigError):
         resolve_method("symbolic:reoptimize-time=-1")
+
+
+_COSTS_DOMAIN = """(define (domain roads)
+  (:requirements :strips :typing :action-costs)
+  (:types place)
+  (:predicates (at ?p - place) (road ?a ?b - place))
+  (:functions (total-cost) - number)
+  (:action drive :parameters (?a ?b - place)
+   :precondition (and (at ?a) (road ?a ?b))
+   :effect (and (not (at ?a)) (at ?b) (increase (total-cost) 1)))
+  (:action fly :parameters (?a ?b - place)
+   :precondition (at ?a)
+   :effect (and (not (at ?a)) (at ?b) (increase (total-cost) 100))))"""
+
+_COSTS_PROBLEM = """(define (problem trip) (:domain roads)
+  (:objects a b c - place)
+  (:init (at a) (road a b) (road b c) (= (total-cost) 0))
+  (:goal (at c))
+  (:metric minimize (total-cost)))"""
+
+
+def test_with_action_costs_a_window_is_replaced_only_by_a_cheaper_path() -> None:
+    """Flying a -> c is shorter than driving a -> b -> c but dearer: kept; drive+fly is not."""
+    from nsplan.pddl import parse_task
+
+    task = parse_task(_COSTS_DOMAIN, _COSTS_PROBLEM)
+    driven = Plan.of(["(drive a b)", "(drive b c)"])
+    kept = PlanImprover(5.0).improve(task, driven)
+    assert kept.plan is driven and kept.stopped == "converged"
+    mixed = Plan.of(["(drive a b)", "(fly b c)"])
+    better = PlanImprover(5.0).improve(task, mixed)
+    assert validate(task, better.plan).valid
+    assert validate(task, better.plan).cost < validate(task, mixed).cost
+
+
+def test_the_pipeline_keeps_the_improvement_within_the_time_limit() -> None:
+    """A large reoptimize-time is cut to a tenth of the run's limit."""
+    task = generated("barman-new", 3, seed=5)
+    planner = make_method("symbolic:decomposer=agenda,reoptimize-time=100")
+    result = planner.solve(task, Budget(time_s=5.0))
+    assert result.plan is not None and validate(task, result.plan).valid
+    assert result.details["trace"]["improvement"]["stopped"] == "time"
+    assert result.stats["time_improvement_s"] <= 0.5 + 0.05
