@@ -1,10 +1,10 @@
 """Benchmark the landmark decomposer against the goal agenda it refines.
 
-For generated problems of the three paper domains, prints per problem: how many subgoals
-each decomposer gives and how long the decomposition takes (from the initial state, as the
-pipeline calls it), then the whole ``symbolic:decomposer=agenda`` and
-``symbolic:decomposer=landmarks`` runs: wall time and validated plan length (``-`` when no
-valid plan). Medians per domain close each block.
+For generated problems of the three paper domains, prints per problem and configuration
+(``agenda``; ``lm1``: landmarks at the default depth 1; ``lm3``: ``landmark-depth=3``): how
+many subgoals the decomposition gives and how long it takes (from the initial state, as
+the pipeline calls it), then the whole ``symbolic:decomposer=...`` run's wall time and
+validated plan length (``-`` when no valid plan). Medians per domain close each block.
 
     PYTHONPATH=src python benchmarks/bench_landmarks.py --n 10 --problems 3 --seed 11
 """
@@ -24,7 +24,12 @@ from nsplan.pipeline import make_method
 from nsplan.planners import Budget
 
 DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
-DECOMPOSERS = ("agenda", "landmarks")
+#: Name -> (decomposer, the method spec that runs it).
+CONFIGS: dict[str, tuple[Any, str]] = {
+    "agenda": (AgendaDecomposer(), "symbolic:decomposer=agenda"),
+    "lm1": (LandmarkDecomposer(), "symbolic:decomposer=landmarks"),
+    "lm3": (LandmarkDecomposer(depth=3), "symbolic:decomposer=landmarks,landmark-depth=3"),
+}
 
 
 def _decompose(decomposer: Any, task: Any) -> tuple[int, float]:
@@ -34,10 +39,10 @@ def _decompose(decomposer: Any, task: Any) -> tuple[int, float]:
     return len(dec.subgoals), time.perf_counter() - t0
 
 
-def _solve(name: str, task: Any, limit: float) -> tuple[int | None, float]:
+def _solve(spec: str, task: Any, limit: float) -> tuple[int | None, float]:
     """Return (validated plan length or None, wall seconds) of the whole method run."""
     t0 = time.perf_counter()
-    result = make_method(f"symbolic:decomposer={name}").solve(task, Budget(limit))
+    result = make_method(spec).solve(task, Budget(limit))
     wall = time.perf_counter() - t0
     if result.plan is None or not validate(task, result.plan).valid:
         return None, wall
@@ -48,10 +53,9 @@ def _row(domain: str, index: int, n: int, seed: int, limit: float) -> dict[str, 
     dom = get_domain(domain)
     task = parse_task(dom.domain_pddl, dom.generate(n, seed, index).problem_pddl)
     row: dict[str, Any] = {}
-    for name, dec in (("agenda", AgendaDecomposer()), ("landmarks", LandmarkDecomposer())):
-        row[f"{name}_subgoals"], row[f"{name}_decomp_s"] = _decompose(dec, task)
-    for name in DECOMPOSERS:
-        row[f"{name}_len"], row[f"{name}_s"] = _solve(name, task, limit)
+    for name, (dec, spec) in CONFIGS.items():
+        row[f"{name}_sg"], row[f"{name}_dec_s"] = _decompose(dec, task)
+        row[f"{name}_len"], row[f"{name}_s"] = _solve(spec, task, limit)
     return row
 
 
@@ -74,25 +78,16 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--domains", default=",".join(DOMAINS))
     args = ap.parse_args()
-    keys = [
-        "agenda_subgoals",
-        "landmarks_subgoals",
-        "agenda_decomp_s",
-        "landmarks_decomp_s",
-        "agenda_s",
-        "landmarks_s",
-        "agenda_len",
-        "landmarks_len",
-    ]
+    keys = [f"{name}_{what}" for what in ("sg", "dec_s", "s", "len") for name in CONFIGS]
     print(f"n = {args.n}, seed {args.seed}, {args.problems} problems per domain")
-    print(f"{'domain':16} {'i':>3} " + " ".join(f"{k:>18}" for k in keys))
+    print(f"{'domain':16} {'i':>3} " + " ".join(f"{k:>11}" for k in keys))
     for domain in args.domains.split(","):
         rows = []
         for index in range(args.problems):
             row = _row(domain, index, args.n, args.seed, args.time_limit)
             rows.append(row)
-            print(f"{domain:16} {index:>3} " + " ".join(f"{_fmt(row[k]):>18}" for k in keys))
-        medians = " ".join(f"{_fmt(_median(rows, k)):>18}" for k in keys)
+            print(f"{domain:16} {index:>3} " + " ".join(f"{_fmt(row[k]):>11}" for k in keys))
+        medians = " ".join(f"{_fmt(_median(rows, k)):>11}" for k in keys)
         print(f"{domain:16} {'med':>3} {medians}", flush=True)
 
 

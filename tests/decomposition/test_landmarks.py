@@ -44,27 +44,34 @@ def _follow(task, subgoals):  # type: ignore[no-untyped-def]
     return Plan(tuple(steps))
 
 
+@pytest.mark.parametrize("depth", [1, 3])
 @pytest.mark.parametrize(
     "domain,n", [("blocksworld-new", 5), ("gripper-new", 3), ("barman-new", 3)]
 )
-def test_subgoals_are_reached_in_order_and_the_joined_plan_validates(domain: str, n: int) -> None:
+def test_subgoals_are_reached_in_order_and_the_joined_plan_validates(
+    domain: str, n: int, depth: int
+) -> None:
     """Each subgoal is reachable from where the previous one left off; the plan is valid."""
     task = generated(domain, n)
-    dec = LandmarkDecomposer().decompose(task, task.init, task.goal, Budget(30))
+    dec = LandmarkDecomposer(depth=depth).decompose(task, task.init, task.goal, Budget(30))
     assert frozenset(dec.subgoals[-1]) == frozenset(task.goal)
     plan = _follow(task, dec.subgoals)
     assert validate(task, plan).valid
 
 
 @pytest.mark.parametrize(
-    "domain,predicates",
-    [("barman-new", {"shaked", "unshaked", "contains", "holding"}), ("gripper-new", {"carry"})],
+    "domain,depth,predicates",
+    [
+        ("barman-new", 1, {"shaked", "contains"}),
+        ("barman-new", 3, {"shaked", "unshaked", "contains", "holding"}),
+        ("gripper-new", 1, {"carry"}),
+    ],
 )
-def test_subgoals_are_finer_than_the_agendas(domain: str, predicates: set[str]) -> None:
-    """Barman-new gets shaker and shot states, Gripper-new carries, between agenda subgoals."""
+def test_subgoals_are_finer_than_the_agendas(domain: str, depth: int, predicates: set[str]) -> None:
+    """Barman-new gets shaker (and at depth 3 shot) states, Gripper-new carries."""
     task = generated(domain, 3)
     agenda = AgendaDecomposer().decompose(task, task.init, task.goal, Budget(30))
-    dec = LandmarkDecomposer().decompose(task, task.init, task.goal, Budget(30))
+    dec = LandmarkDecomposer(depth=depth).decompose(task, task.init, task.goal, Budget(30))
     assert len(dec.subgoals) > len(agenda.subgoals)
     goal = set(task.goal)
     steps = {lit.atom[0] for sg in dec.subgoals for lit in sg if lit not in goal}
@@ -73,7 +80,7 @@ def test_subgoals_are_finer_than_the_agendas(domain: str, predicates: set[str]) 
         assert tuple(sg) in dec.subgoals
     record = dec.to_record()
     json.dumps(record)
-    assert record["decomposer"] == "landmarks"
+    assert record["decomposer"] == "landmarks" and record["landmark_depth"] == depth
     assert record["orderings"] >= 0 and record["time_s"] >= 0
     if domain == "barman-new":
         assert record["landmarks"] > 0  # the shaker's states are fact landmarks
@@ -100,11 +107,13 @@ def test_blocksworld_landmarks_are_real() -> None:
 def test_method_solves_barman_and_the_trace_shows_the_landmarks() -> None:
     """``symbolic:decomposer=landmarks`` asks no model, solves Barman-new n = 3, traces it."""
     assert resolve_method("symbolic:decomposer=landmarks").uses_model is False
+    assert resolve_method("symbolic:decomposer=landmarks,landmark-depth=3").uses_model is False
     task = generated("barman-new", 3)
     result = make_method("symbolic:decomposer=landmarks").solve(task, Budget(60))
     assert result.plan is not None and validate(task, result.plan).valid
     top = result.details["trace"]["decompositions"][0]
     assert top["decomposer"] == "landmarks" and top["landmarks"] > 0
+    assert top["depth"] == 0 and top["landmark_depth"] == 1  # the trace's depth is kept
     assert len(top["subgoals"]) > len(top["agenda"]["subgoals"])
 
 

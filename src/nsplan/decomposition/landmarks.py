@@ -5,16 +5,19 @@ decomposer inserts, for each goal literal the next one adds, the *steps* that mu
 before it (``landmark_graph``: fact landmarks backchained on the delete relaxation as in
 Hoffmann, Porteous and Sebastia 2004, a disjunctive landmark resolved to its cheapest
 disjunct where no fact landmark exists), landmarks' landmarks first, up to ``depth``
-levels below the goal. On Barman-new a cocktail in its shot glass becomes: a shot holding
-an ingredient, the shaker holding both ingredients, the shaker shaken with the cocktail,
-the cocktail poured; on Gripper-new a delivery becomes: the robot in the ball's room, a
-gripper carrying the ball, the ball delivered.
+levels below the goal. On Barman-new a cocktail in its shot glass becomes, at depth 1: the
+shaker holding the cocktail, then shaken, then the cocktail poured; depth 3 adds a shot
+holding each ingredient and the shaker holding both. On Gripper-new a delivery becomes a
+gripper carrying the ball, then the ball delivered. Depth 1 is the default: on the paper
+domains at n = 10 it gave plans as short or shorter than depth 3 in less time, since each
+extra subgoal costs a planner call and commits to a disjunct early
+(benchmarks/bench_landmarks.py).
 
 Subgoals stay cumulative in the goal: each keeps the goal literals the agenda reached
 before it, plus the step's facts, which are transient (a held ball is dropped later) and so
-are not kept. A step fact that looks incompatible with a kept goal literal (same predicate
-and first argument, other arguments: a robot in two rooms) is left out, with a note, since
-asking for both would make the subgoal unreachable. Steps that already hold are skipped
+are not kept. A kept goal literal that a step seems to need undone is left out of that
+step's subgoal, with a note (see ``_step_subgoal``), since asking for both would make the
+subgoal unreachable. Steps that already hold are skipped
 (``finish_subgoals``), and the last subgoal is the goal. Tasks the bitset masks cannot
 express exactly (derived predicates, conditional effects, non-conjunctive conditions) get
 the goal agenda's decomposition unchanged, the record saying so.
@@ -56,7 +59,7 @@ class LandmarkDecomposer:
         self,
         *,
         agenda: AgendaDecomposer | None = None,
-        depth: int = 3,
+        depth: int = 1,
         max_facts: int = 400,
         max_states: int = 1000,
         dry_run_s: float = 0.5,
@@ -171,7 +174,7 @@ class LandmarkDecomposer:
             "checked": checked,
             "refuted": refuted,
             "dry_runs": dry_runs,
-            "depth": self._depth,
+            "landmark_depth": self._depth,
         }
         return out, stats
 

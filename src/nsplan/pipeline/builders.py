@@ -52,7 +52,8 @@ def _decomposer(
     if p["decomposer"] == "agenda":
         return AgendaDecomposer(merge_steps=p["merge"])
     if p["decomposer"] == "landmarks":
-        return LandmarkDecomposer(agenda=AgendaDecomposer(merge_steps=p["merge"]))
+        agenda = AgendaDecomposer(merge_steps=p["merge"])
+        return LandmarkDecomposer(agenda=agenda, depth=p.get("landmark_depth", 1))
     if p["decomposer"] == "none":
         return NoDecomposer()
     from nsplan.decomposition.llm import LLMDecomposer

@@ -80,6 +80,11 @@ __all__ = [
 #: unknown one would otherwise fail every run of the method, one record at a time).
 _ALIASES = tuple(sorted(FD_CONFIGS))
 _DECOMP = Param(str, "llm", ("llm", "agenda", "landmarks", "none"))
+#: Levels of landmark steps below each goal literal (``decomposer=landmarks``): 1 is what
+#: must hold just before the literal (the shaker shaken with the cocktail); 3 adds the
+#: landmarks' landmarks (the shot holding an ingredient). 1 is faster with shorter plans
+#: on the paper domains (benchmarks/bench_landmarks.py).
+_LANDMARK_DEPTH = Param(int, 1, low=1, high=10)
 
 
 def _common(
@@ -160,6 +165,7 @@ METHODS: dict[str, _Method] = {
     "symbolic": _Method(
         {
             "decomposer": _DECOMP,
+            "landmark_depth": _LANDMARK_DEPTH,
             "planner": Param(str, "auto", ("auto", "search", "fd")),
             "improve": Param(int, 0, low=0, high=1_000_000),
             "alias": Param(str, "lama-first", _ALIASES),
@@ -174,6 +180,7 @@ METHODS: dict[str, _Method] = {
     "auto": _Method(
         {
             "decomposer": _DECOMP,
+            "landmark_depth": _LANDMARK_DEPTH,
             "alias": Param(str, "lama-first", _ALIASES),
             "translate": _TRANSLATE,
             "mcts": Param(bool, True),
