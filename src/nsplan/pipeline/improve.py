@@ -37,6 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from nsplan.errors import ConfigError
 from nsplan.model import Plan, PlanStep, validate
 from nsplan.pipeline.aggregate import eliminate_actions
 from nsplan.planners.base import Status
@@ -155,9 +156,9 @@ class PlanImprover:
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if time_s < 0:
-            raise ValueError(f"improvement time must be >= 0, got {time_s}")
+            raise ConfigError(f"improvement time must be >= 0, got {time_s}")
         if not 2 <= min_window <= max_window <= window_limit:
-            raise ValueError("window sizes must satisfy 2 <= min <= max <= limit")
+            raise ConfigError("window sizes must satisfy 2 <= min <= max <= limit")
         self.time_s = time_s
         self.share = share
         self._sizes = (min_window, max_window, window_limit)
