@@ -87,9 +87,7 @@ _DECOMP = Param(str, "llm", ("llm", "agenda", "landmarks", "none"))
 _LANDMARK_DEPTH = Param(int, 1, low=1, high=10)
 
 
-def _common(
-    *, max_depth: int, eliminate: bool, rescue: bool, backtracks: int
-) -> dict[str, Param]:
+def _common(*, max_depth: int, eliminate: bool, rescue: bool, backtracks: int) -> dict[str, Param]:
     return {
         "max_depth": Param(int, max_depth, low=0, high=20),
         "subgoal_time": Param(float, None, low=1e-3, high=1e9),
