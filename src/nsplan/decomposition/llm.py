@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 from nsplan.decomposition.base import Decomposition, finish_subgoals
 from nsplan.llm import ChatMessage, Deadline, FinishReason, LLMRequest
 from nsplan.model import Literal
-from nsplan.planners.bitset import BitsetTask
+from nsplan.planners.bitset import relaxed_atoms
 from nsplan.prompts import prompt_text, without_comments
 
 if TYPE_CHECKING:
@@ -134,7 +134,7 @@ class LLMDecomposer:
             "calls": calls,
             "notes": notes,
         }
-        reach = _relaxed_reachable(sub)
+        reach = relaxed_atoms(sub)
         deadline = None if budget.time_s is None else Deadline.after(budget.time_s)
         if deadline is not None:
             record["time_s"] = budget.time_s
@@ -247,9 +247,3 @@ def _carry_goal_literals(
         out.append(tuple(dict.fromkeys([*carried, *sg])))
         carried.extend(lit for lit in sg if lit in goal_set and lit not in carried)
     return out
-
-
-def _relaxed_reachable(task: Task) -> frozenset[tuple[str, tuple[str, ...]]]:
-    bt = BitsetTask(task)
-    reached = bt.relaxed_closure(bt.init)
-    return frozenset(a for a, bit in bt.ids.items() if reached >> bit & 1)

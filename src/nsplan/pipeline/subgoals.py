@@ -21,6 +21,7 @@ from nsplan.errors import LLMError, NsplanError
 from nsplan.model import Literal, holds_all, validate
 from nsplan.pipeline.trace import SolveRun, jsonable
 from nsplan.planners.base import Budget, PlanResult, Status
+from nsplan.planners.bitset import relaxed_atoms
 from nsplan.planners.subproblem import make_subtask
 
 if TYPE_CHECKING:
@@ -387,12 +388,7 @@ def _may_reach(run: SolveRun, state: State, goal: Subgoal) -> bool:
         return True
     sub = make_subtask(run.task, state, goal, name=f"{run.task.name}-rescue")
     try:
-        actions = sub.ground_all()
+        reachable = relaxed_atoms(sub)
     except NsplanError:
         return True
-    reachable = set(state)
-    for action in actions:
-        reachable |= action.add
-        for effect in action.conditional:
-            reachable |= effect.add
     return all(lit.atom in reachable for lit in goal if lit.positive)

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from nsplan.model import Atom, GroundAction, State, Task
     from nsplan.model.formula import Condition
 
-__all__ = ["BitsetTask", "bits"]
+__all__ = ["BitsetTask", "bits", "relaxed_atoms"]
 
 #: Per conditional effect: (positive, negative condition masks, formula, add, delete masks).
 _Effect = tuple[int, int, "Condition | None", int, int]
@@ -238,3 +238,14 @@ def _trigger_index(
         else:
             always.append(i)
     return {k: tuple(v) for k, v in index.items()}, tuple(always)
+
+
+def relaxed_atoms(task: Task) -> frozenset[Atom]:
+    """Return the atoms reachable from ``task``'s init ignoring deletes.
+
+    The closure runs over the actions' unconditional effects (``BitsetTask.relaxed_closure``),
+    so an atom only a conditional effect adds is not in it.
+    """
+    bt = BitsetTask(task)
+    reached = bt.relaxed_closure(bt.init)
+    return frozenset(a for a, bit in bt.ids.items() if reached >> bit & 1)
