@@ -140,8 +140,11 @@ class SubgoalLoop:
         planner solves within the time left. Each attempt is a subgoal record of its own
         (``action`` "undivided") and counted in ``run.rescues``.
         """
-        starts = [k for k in range(len(states) - 1, 0, -1) if _may_reach(run, states[k], goal)]
-        for k in dict.fromkeys([*starts[:1], 0]):
+        # The latest such state only: each check grounds a sub-problem.
+        last = next(
+            (k for k in range(len(states) - 1, 0, -1) if _may_reach(run, states[k], goal)), 0
+        )
+        for k in dict.fromkeys([last, 0]):
             if k < len(marks):  # undo the sub-plans made after states[k]
                 del run.plans[marks[k] :]
                 del run.statuses[marks[k] :]
