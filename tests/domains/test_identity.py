@@ -74,3 +74,28 @@ def test_the_answer_is_memoised_on_the_domain() -> None:
     domain = parse_domain(get_domain("gripper-new").domain_pddl)
     assert identify(domain) == "gripper-new"
     assert domain.remember("benchmark-identity", lambda: "recomputed") == "gripper-new"
+
+
+def test_planbench_blocksworld_is_ipc_blocksworld_up_to_names_and_order() -> None:
+    """PlanBench writes ``?ob ?underob`` for ``?x ?y`` and its effects in another order."""
+    text = (DATA / "planbench" / "blocksworld" / "generated_domain.pddl").read_text()
+    assert "?underob" in text
+    assert identify(parse_domain(text)) == "blocksworld"
+    mystery = DATA / "planbench" / "blocksworld" / "mystery" / "generated_domain.pddl"
+    assert identify(parse_domain(mystery.read_text())) is None
+
+
+def test_renaming_a_variable_inside_one_action_only_keeps_the_domain() -> None:
+    """Variables are compared by position: a consistent renaming is the same action, a swap
+    of two parameters in one atom is not."""
+    text = get_domain("gripper-new").domain_pddl
+    assert "?from" in text
+    assert identify(parse_domain(text.replace("?from", "?origin"))) == "gripper-new"
+    swapped = text.replace(":precondition (at-robot ?r ?from)", ":precondition (at-robot ?r ?to)")
+    assert swapped != text and identify(parse_domain(swapped)) is None
+
+
+def test_two_benchmarks_with_one_structure_are_told_apart_by_name() -> None:
+    """Barman-new keeps IPC Barman's actions: the domain's own name decides."""
+    assert identify(parse_domain(get_domain("barman").domain_pddl)) == "barman"
+    assert identify(parse_domain(get_domain("barman-new").domain_pddl)) == "barman-new"

@@ -25,7 +25,8 @@ from nsplan.pipeline.planner import NeuroSymbolicPlanner
 from nsplan.planners import Budget, Planner
 from pipeline_support import generated
 
-IPC = Path(__file__).parent.parent / "data" / "ipc"
+DATA = Path(__file__).parent.parent / "data"
+IPC = DATA / "ipc"
 BW = IPC / "blocksworld"
 
 
@@ -154,6 +155,15 @@ def test_examples_are_built_for_a_domain_without_any() -> None:
     solved = parse_task(task.domain_pddl, ex.problem_pddl)
     assert validate(solved, Plan.of(ex.plan)).valid
     assert ex == build_example(task, random.Random(3)), "same seed, same example"
+
+
+def test_an_example_is_built_where_the_first_walk_comes_back() -> None:
+    """PlanBench's 4-block problems: the first seeded walk of 6 steps returned to its start,
+    and the LLM decomposer failed with "the walk changed nothing" before it planned."""
+    folder = DATA / "planbench" / "blocksworld"
+    task = load_task(folder / "generated_domain.pddl", folder / "generated_basic/instance-2.pddl")
+    ex = build_example(task, random.Random(0))
+    assert validate(parse_task(task.domain_pddl, ex.problem_pddl), Plan.of(ex.plan)).valid
 
 
 def test_planning_examples_are_valid_subproblems() -> None:

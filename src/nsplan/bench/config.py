@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from nsplan.bench.methods import parse_methods
+from nsplan.bench.suites import ProblemSuite, SuiteProblem, parse_suite
 from nsplan.domains import domain_names, get_domain, paper_domains
 from nsplan.errors import ConfigError
 from nsplan.pipeline.methods import PAPER_SYMBOLIC
@@ -93,6 +94,11 @@ class WorkItem:
     cache_mode: str
     config_hash: str
     llm_adapter: str | None = None
+    #: A problem read from a suite's file (``--suite``): its path and the domain and problem
+    #: texts, carried so that a worker needs no copy of the folder. None: generated.
+    problem_file: str | None = None
+    domain_pddl: str | None = None
+    problem_pddl: str | None = None
 
     @property
     def key(self) -> str:
@@ -115,6 +121,9 @@ class WorkItem:
             "cache_mode": self.cache_mode,
             "config_hash": self.config_hash,
             "llm_adapter": self.llm_adapter,
+            "problem_file": self.problem_file,
+            "domain_pddl": self.domain_pddl,
+            "problem_pddl": self.problem_pddl,
         }
 
     @classmethod
@@ -133,6 +142,9 @@ class WorkItem:
             cache_mode=str(data["cache_mode"]),
             config_hash=str(data["config_hash"]),
             llm_adapter=data.get("llm_adapter"),
+            problem_file=data.get("problem_file"),
+            domain_pddl=data.get("domain_pddl"),
+            problem_pddl=data.get("problem_pddl"),
         )
 
 
@@ -150,6 +162,9 @@ class BenchConfig:
     memory_mb: int | None = 4096
     cache: str | None = None
     cache_mode: str = "rw"
+    #: The problems read from files (``--suite``) instead of generated; ``domains`` is then
+    #: the suite's label alone, ``ns`` filters its sizes and ``problems`` caps each size.
+    suite: ProblemSuite | None = None
     #: The model spec the model methods run (see ``model_spec``), fixed when the config is
     #: made, so that a later change of ``$NSPLAN_LLM`` cannot change what it says.
     resolved_llm: str = field(init=False, default="")
@@ -157,7 +172,7 @@ class BenchConfig:
     llm_adapter: str | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
-        known = domain_names()
+        known = domain_names() if self.suite is None else (self.suite.label,)
         for name in self.domains:
             if name not in known:
                 raise ConfigError(f"unknown domain {name!r}; known: {', '.join(known)}")
@@ -177,16 +192,24 @@ class BenchConfig:
             raise ConfigError(f"--seed must be >= 0, got {self.seed}")
         if self.cache_mode not in ("rw", "replay", "off"):
             raise ConfigError(f"--cache-mode must be rw, replay or off, not {self.cache_mode!r}")
+        if self.suite is not None and not any(self.sizes(d) for d in self.domains):
+            raise ConfigError(
+                f"the sweep has no runs: {self.suite.label} has sizes (objects) "
+                f"{', '.join(map(str, self.suite.sizes()))}, not --n {self._asked_ns()}"
+            )
         if not any(self.sizes(d) for d in self.domains):
             smallest = ", ".join(f"{d} from {get_domain(d).min_n}" for d in self.domains)
-            asked = ",".join(str(n) for n in self.ns or ())
             raise ConfigError(
-                f"the sweep has no runs: no domain takes the sizes --n {asked} ({smallest})"
+                f"the sweep has no runs: no domain takes the sizes --n {self._asked_ns()} "
+                f"({smallest})"
             )
         from nsplan.llm.spec import adapter_identity
 
         object.__setattr__(self, "resolved_llm", self._resolve_llm())
         object.__setattr__(self, "llm_adapter", adapter_identity(self.resolved_llm))
+
+    def _asked_ns(self) -> str:
+        return ",".join(str(n) for n in self.ns or ())
 
     def check_cache(self) -> None:
         """Raise ConfigError, before any run, for a ``--cache`` file the runs cannot use.
@@ -222,14 +245,25 @@ class BenchConfig:
         problems: int | None,
         methods: str | None,
         preset: str | None = None,
+        suite: str | None = None,
         **rest: Any,
     ) -> BenchConfig:
-        """Build from command-line strings; a preset fills what is not given."""
+        """Build from command-line strings; a preset fills what is not given.
+
+        With ``suite`` (``planbench:DIR``) the problems are that folder's, every one of them
+        unless ``problems`` caps each size; a preset then gives only its methods.
+        """
         base: dict[str, Any] = {}
         if preset is not None:
             if preset not in PRESETS:
                 raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
             base = dict(PRESETS[preset])
+        files: ProblemSuite | None = None
+        if suite is not None:
+            if domains is not None:
+                raise ConfigError("give --domains or --suite, not both")
+            files = parse_suite(suite)
+            base |= {"domains": (files.label,), "ns": None, "problems": MAX_PROBLEMS}
         dom_text = domains if domains is not None else ",".join(base.get("domains", ()))
         method_text = methods if methods is not None else base.get("methods")
         if not dom_text:
@@ -241,6 +275,7 @@ class BenchConfig:
             ns=parse_n_range(ns) if ns is not None else base.get("ns"),
             problems=problems if problems is not None else int(base.get("problems", 1)),
             methods=parse_methods(method_text),
+            suite=files,
             **rest,
         )
 
@@ -271,7 +306,7 @@ class BenchConfig:
             "seed": self.seed,
             "time_limit_s": self.time_limit_s,
             "memory_mb": self.memory_mb,
-        }
+        } | ({"suite": self.suite.to_record()} if self.suite is not None else {})
 
     @property
     def config_hash(self) -> str:
@@ -279,7 +314,10 @@ class BenchConfig:
         return _config_hash(self.item_config())
 
     def sizes(self, domain: str) -> tuple[int, ...]:
-        """Return the sizes swept for ``domain`` (those its generator accepts)."""
+        """Return the sizes swept for ``domain`` (those its generator accepts, or a suite's
+        sizes that ``ns`` names)."""
+        if self.suite is not None:
+            return tuple(n for n in self.suite.sizes() if self.ns is None or n in self.ns)
         d = get_domain(domain)
         ns = self.ns if self.ns is not None else d.sweep_ns
         return tuple(n for n in ns if n >= d.min_n)
@@ -293,7 +331,7 @@ class BenchConfig:
             WorkItem(
                 domain=dom,
                 n=n,
-                index=i,
+                index=index,
                 method=m,
                 seed=self.seed,
                 llm=config["llm"] if uses[m.label] else None,
@@ -303,12 +341,19 @@ class BenchConfig:
                 cache_mode=self.cache_mode,
                 config_hash=h,
                 llm_adapter=adapter if uses[m.label] else None,
+                **_from_file(self.suite, file),
             )
             for dom in self.domains
             for n in self.sizes(dom)
-            for i in range(self.problems)
+            for index, file in self._problems(n)
             for m in self.methods
         )
+
+    def _problems(self, n: int) -> list[tuple[int, SuiteProblem | None]]:
+        """Return the problems of size ``n``: indices 0.. of the generator, or a suite's."""
+        if self.suite is None:
+            return [(i, None) for i in range(self.problems)]
+        return [(p.index, p) for p in self.suite.at(n, self.problems)]
 
     def to_record(self) -> dict[str, Any]:
         """Return the JSON form written to RUNDIR/run.json."""
@@ -317,9 +362,21 @@ class BenchConfig:
             "ns": list(self.ns) if self.ns is not None else None,
             "problems": self.problems,
             "methods": [m.label for m in self.methods],
+            "suite": self.suite.to_record() if self.suite is not None else None,
             **self.item_config(),
             "config_hash": self.config_hash,
         }
+
+
+def _from_file(suite: ProblemSuite | None, problem: SuiteProblem | None) -> dict[str, Any]:
+    """Return a suite problem's WorkItem fields (none for a generated problem)."""
+    if suite is None or problem is None:
+        return {}
+    return {
+        "problem_file": problem.path,
+        "domain_pddl": suite.domain_pddl,
+        "problem_pddl": problem.problem_pddl,
+    }
 
 
 def _config_hash(item_config: dict[str, Any]) -> str:

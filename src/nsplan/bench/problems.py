@@ -4,6 +4,7 @@ A generator's small sizes repeat themselves (Blocksworld-new at n = 2 has two pr
 all), so "30 problems per size" can be far fewer different ones. The sweep says so before it
 starts and writes the counts into RUNDIR/run.json; each record carries its ``problem_hash``
 (``nsplan.model.problem_hash``: init and goal, object names as written) for the report.
+A suite's files (``--suite``) are counted the same way: PlanBench's sets hold repeats too.
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from nsplan.bench.config import BenchConfig
+    from nsplan.bench.config import BenchConfig, WorkItem
     from nsplan.model import Domain
 
-__all__ = ["DistinctCount", "distinct_problems", "generated_problem_hash"]
+__all__ = ["DistinctCount", "distinct_problems", "generated_problem_hash", "item_texts"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,11 +54,41 @@ def generated_problem_hash(
     return problem_hash(parse_problem(parsed, domain.generate(n, seed, index).problem_pddl))
 
 
+def item_texts(item: WorkItem) -> tuple[str, str]:
+    """Return the domain and problem PDDL of an item: a suite's file, or generated."""
+    if item.domain_pddl is not None and item.problem_pddl is not None:
+        return item.domain_pddl, item.problem_pddl
+    from nsplan.domains import get_domain
+
+    domain = get_domain(item.domain)
+    return domain.domain_pddl, domain.generate(item.n, item.seed, item.index).problem_pddl
+
+
+def item_problem_hash(item: WorkItem) -> str:
+    """Hash the item's problem (a few ms; used where the worker holds none)."""
+    from nsplan.model import problem_hash
+    from nsplan.pddl import parse_domain, parse_problem
+
+    domain_pddl, problem_pddl = item_texts(item)
+    return problem_hash(parse_problem(parse_domain(domain_pddl), problem_pddl))
+
+
 def distinct_problems(config: BenchConfig) -> tuple[DistinctCount, ...]:
     """Generate every problem of the sweep once and count the distinct ones per size."""
     from nsplan.domains import get_domain
     from nsplan.pddl import parse_domain
 
+    if config.suite is not None:
+        suite = config.suite
+        return tuple(
+            DistinctCount(
+                suite.label,
+                n,
+                len(chosen := suite.at(n, config.problems)),
+                len({p.problem_hash for p in chosen}),
+            )
+            for n in config.sizes(suite.label)
+        )
     counts: list[DistinctCount] = []
     for name in config.domains:
         parsed = parse_domain(get_domain(name).domain_pddl)

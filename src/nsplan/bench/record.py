@@ -127,7 +127,8 @@ class RunRecord:
             "n": item.n,
             "index": item.index,
             "seed": item.seed,
-            "problem": f"{item.domain}-n{item.n:02d}-s{item.seed}-i{item.index:03d}",
+            "problem": _problem_name(item),
+            "problem_file": item.problem_file,
             "method": method.label,
             "method_name": method.name,
             "params": dict(method.raw),
@@ -167,6 +168,13 @@ class RunRecord:
         if self.traceback is not None:
             record["traceback"] = self.traceback
         return record
+
+
+def _problem_name(item: WorkItem) -> str:
+    """Name the problem: a generated one by its seed and index, a suite's by its file."""
+    if item.problem_file is not None:
+        return f"{item.domain}/instance-{item.index}"
+    return f"{item.domain}-n{item.n:02d}-s{item.seed}-i{item.index:03d}"
 
 
 def _stage(usage: ModelUsage) -> dict[str, Any]:

@@ -93,10 +93,10 @@ class WorkContext:
 
 def _problem_hash(item: WorkItem) -> str | None:
     """Hash the item's problem (a few ms), so that a lost run still names what it planned."""
-    from nsplan.bench.problems import generated_problem_hash
+    from nsplan.bench.problems import item_problem_hash
 
     try:
-        return generated_problem_hash(item.domain, item.n, item.seed, item.index)
+        return item_problem_hash(item)
     except Exception:  # the record says the run was lost; a missing hash is no second error
         return None
 
@@ -113,7 +113,7 @@ def failure_record(
 
 def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     """Plan one item and return its record; every failure becomes a record, never a raise."""
-    from nsplan.domains import get_domain
+    from nsplan.bench.problems import item_texts
     from nsplan.model import problem_hash, validate
     from nsplan.pddl import parse_problem
     from nsplan.planners import Budget
@@ -123,9 +123,8 @@ def run_item(item: WorkItem, ctx: WorkContext) -> dict[str, Any]:
     identity: dict[str, Any] | None = None
     digest: str | None = None
     try:
-        domain = get_domain(item.domain)
-        problem = domain.generate(item.n, item.seed, item.index)
-        task = parse_problem(ctx.domain(item.domain, domain.domain_pddl), problem.problem_pddl)
+        domain_pddl, problem_pddl = item_texts(item)
+        task = parse_problem(ctx.domain(item.domain, domain_pddl), problem_pddl)
         digest = problem_hash(task)
         planner = ctx.planner(item)
         model = ctx.model(item)

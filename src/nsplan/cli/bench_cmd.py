@@ -31,11 +31,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
             "      --methods fd,symbolic:decomposer=agenda --out runs/small\n"
             "  nsplan bench --preset paper --llm openai:gpt-4o --out runs/paper --jobs 2\n"
             "  nsplan bench --preset paper --out runs/paper --scheduler tcp://10.0.0.5:8786\n"
+            "  nsplan bench --suite planbench:LLMs-Planning/plan-bench/instances/blocksworld \\\n"
+            "      --methods fd,symbolic --out runs/planbench\n"
             "  nsplan report runs/small"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--domains", help="comma-separated domain names (see `nsplan generate --list`)")
+    p.add_argument(
+        "--suite",
+        metavar="KIND:DIR",
+        help="problems from files instead of the generators: planbench:DIR (a PlanBench "
+        "instance folder, fetched beforehand)",
+    )
     p.add_argument("--n", dest="ns", help="sizes: 2..10, 3,5,7 or a mix (default: each domain's)")
     p.add_argument("--problems", type=int, help="problems per domain and size (preset: 30)")
     p.add_argument(
@@ -94,6 +102,7 @@ def _run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         problems=args.problems,
         methods=args.methods,
         preset=args.preset,
+        suite=args.suite,
         llm=args.llm,
         seed=args.seed,
         time_limit_s=args.time_limit,
@@ -104,11 +113,12 @@ def _run_bench(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     config.check_cache()
     executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.jobs)
     total = len(config.items())
-    print(
-        f"sweep: {total} runs ({len(config.domains)} domains, {len(config.methods)} methods, "
-        f"{config.problems} problems per size) -> {args.out}",
-        file=out,
-    )
+    methods = f"{len(config.methods)} methods"
+    if config.suite is not None:
+        what = f"{config.suite.label}: {total // len(config.methods)} problem files, {methods}"
+    else:
+        what = f"{len(config.domains)} domains, {methods}, {config.problems} problems per size"
+    print(f"sweep: {total} runs ({what}) -> {args.out}", file=out)
     distinct = distinct_problems(config)
     for count in distinct:
         if count.distinct < count.asked:

@@ -149,22 +149,32 @@ def explain_plan(task: Task, plan: Plan, subgoals: tuple[tuple[Literal, ...], ..
     return "\n".join(lines)
 
 
+#: Random walks ``build_example`` tries before it gives up.
+_WALKS = 8
+
+
 def build_example(
     task: Task, rng: random.Random, *, walk: int = 6, goal_atoms: int = 3
 ) -> DecompositionExample:
     """Build a small solved example from the task's own objects (see the module doc).
 
-    Raises ConfigError if no example can be built (the walk changes nothing, or the search
-    cannot solve the walked problem in its small budget).
+    A walk on a small problem often comes back to where it began (pick a block up, put it
+    down): up to ``_WALKS`` walks are tried, each longer than the one before. Raises
+    ConfigError if no example can be built (no walk changes anything, or the search cannot
+    solve the walked problem in its small budget).
     """
     from nsplan.planners.search import WeightedAStar
 
-    start = _walk(task, task.init, walk, rng)
-    end = _walk(task, start, walk, rng)
-    fluent = sorted(a for a in end - start if a[0] not in task.static_predicates)
+    fluent: list[Atom] = []
+    for attempt in range(_WALKS):
+        start = _walk(task, task.init, walk + attempt, rng)
+        end = _walk(task, start, walk + attempt, rng)
+        fluent = sorted(a for a in end - start if a[0] not in task.static_predicates)
+        if fluent:
+            break
     if not fluent:
         raise ConfigError(
-            f"cannot build an example for {task.domain_name}: the walk changed nothing"
+            f"cannot build an example for {task.domain_name}: {_WALKS} random walks changed nothing"
         )
     chosen = sorted(rng.sample(fluent, min(goal_atoms, len(fluent))))
     example = task.with_problem(
