@@ -4,10 +4,11 @@
 
 Runs the same small sweep (Gripper-new and Blocksworld-new, n = 2..4, Fast Downward
 lama-first) with 1 and 2 local workers and through a Dask LocalCluster on 127.0.0.1 with 2
-workers, and prints wall time and the per-problem overhead: what a record's round trip
-takes beyond the planner's own wall time (problem generation, parsing, validation and the
-worker round trip). The first run of each worker pays its imports and is left out of the
-overhead figure.
+single-threaded workers, twice on the same cluster (the second sweep finds the worker
+processes of the first alive), and prints wall time and the per-problem overhead: what a
+record's round trip takes beyond the planner's own wall time (problem generation, parsing,
+validation and the worker round trip). The first run of each worker pays its imports and
+is left out of the overhead figure.
 """
 
 from __future__ import annotations
@@ -54,10 +55,12 @@ def main() -> None:
         from distributed import LocalCluster
 
         with LocalCluster(
-            n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+            n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0"
         ) as cluster:
-            wall, records = _sweep(config, root / "dask", DaskExecutor(cluster.scheduler_address))
-            rows.append(("Dask LocalCluster, 2 workers", wall, records))
+            for label in ("Dask LocalCluster, 2 workers", "the same cluster, second sweep"):
+                executor = DaskExecutor(cluster.scheduler_address)
+                wall, records = _sweep(config, root / f"dask{len(rows)}", executor)
+                rows.append((label, wall, records))
     except ImportError:
         print("dask not installed: skipping the LocalCluster run")
     print(

@@ -1,4 +1,4 @@
-"""A small sweep end to end: records, resume after a kill, Dask, timeouts and crashes."""
+"""A small sweep end to end: records, resume after a kill, timeouts, crashes (Dask: test_dask)."""
 
 from __future__ import annotations
 
@@ -101,20 +101,6 @@ def test_resume_after_kill_gives_the_same_records_without_duplicates(
     records = read_records(results)
     assert len(records) == KEYS == len({r["key"] for r in records})
     assert _outcomes(run_dir) == _outcomes(small_run)
-
-
-@pytest.mark.slow
-def test_dask_local_cluster_gives_the_same_successes(small_run: Path, tmp_path: Path) -> None:
-    """The same sweep submitted to a Dask LocalCluster on 127.0.0.1 succeeds alike."""
-    distributed = pytest.importorskip("distributed", reason="the bench extra (dask) is needed")
-    from nsplan.bench import DaskExecutor
-
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-        processes=True,
-    ) as cluster:  # fmt: skip
-        run_sweep(_config(), tmp_path / "run", DaskExecutor(cluster.scheduler_address))
-    assert _outcomes(tmp_path / "run") == _outcomes(small_run)
 
 
 @pytest.mark.slow

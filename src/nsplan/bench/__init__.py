@@ -11,7 +11,8 @@ Records (RUNDIR/results.jsonl) are the only input of reports (``nsplan.bench.rep
 """
 
 from nsplan.bench.config import PRESETS, BenchConfig, WorkItem, parse_n_range
-from nsplan.bench.executors import DaskExecutor, Executor, LocalExecutor
+from nsplan.bench.dask import DaskExecutor, check_scheduler_address
+from nsplan.bench.executors import Executor, LocalExecutor
 from nsplan.bench.methods import parse_methods
 from nsplan.bench.records import RecordStore, read_records
 from nsplan.bench.report import aggregate, time_ratios, write_report
@@ -28,6 +29,7 @@ __all__ = [
     "SweepSummary",
     "WorkItem",
     "aggregate",
+    "check_scheduler_address",
     "parse_methods",
     "parse_n_range",
     "read_records",

@@ -1,14 +1,16 @@
-"""Where work items run: local worker processes, or a Dask distributed cluster.
+"""Where work items run: worker processes that stay alive, on this machine or on Dask workers.
 
-Both executors run each item in a ``python -m nsplan.bench`` process, so that a runaway
+Every item runs in a long-lived ``python -m nsplan.bench`` process, so that a runaway
 problem can be killed (its whole process group: a Fast Downward search included) without
-taking the sweep down, and a crash of native code is a recorded failure of that item.
+taking the sweep down, a crash of native code is a recorded failure of that item, and a
+worker loads the model and parses each domain once, not once per item.
 
-* ``LocalExecutor(jobs)`` keeps ``jobs`` long-lived workers, so a worker loads the model
-  once and the per-item overhead is a JSON line each way.
-* ``DaskExecutor(address)`` submits each item to a Dask cluster (``distributed.Client``);
-  on the Dask worker it runs in a fresh worker process with the same wall-time limit. Dask
-  owns scheduling, retries of lost workers and scale-out; nsplan owns only the item.
+* ``WorkerPool`` is the one place an item meets a worker process: it sends the item, waits
+  for the record until the item's hard limit, kills and replaces a worker that overruns or
+  dies, and adds the harness's timings to the record.
+* ``LocalExecutor(jobs)`` runs items on a pool of ``jobs`` workers on this machine.
+* ``DaskExecutor(address)`` (``nsplan.bench.dask``) runs them on a Dask cluster, on a pool
+  that a worker plugin keeps on every Dask worker between items and sweeps.
 
 The hard wall-time limit of an item is its ``time_limit_s`` (which its planner's budget
 honours by itself) plus a grace period, after which the worker is killed and the item is
@@ -20,14 +22,15 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import selectors
+import select
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections import deque
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import IO, Any, Protocol
 
@@ -36,7 +39,15 @@ from nsplan.bench.work import failure_record
 from nsplan.errors import ConfigError
 from nsplan.external.process import child_setup
 
-__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "check_scheduler_address", "hard_limit_s"]
+__all__ = [
+    "WORKER_COMMAND",
+    "Executor",
+    "LocalExecutor",
+    "OnRecord",
+    "WorkerPool",
+    "hard_limit_s",
+    "lost_record",
+]
 
 OnRecord = Callable[[dict[str, Any]], None]
 
@@ -44,6 +55,8 @@ OnRecord = Callable[[dict[str, Any]], None]
 GRACE_S = 10.0
 #: Wall time of an item with no time limit before its worker is killed anyway (a day).
 NO_LIMIT_S = 86_400.0
+#: The worker's command line in this interpreter; the result descriptor's number is appended.
+WORKER_COMMAND: tuple[str, ...] = (sys.executable, "-m", "nsplan.bench")
 
 
 def hard_limit_s(item: WorkItem) -> float:
@@ -59,6 +72,16 @@ class Executor(Protocol):
     def run(self, items: Iterable[WorkItem], on_record: OnRecord) -> None:
         """Run every item; call ``on_record`` once per item, in completion order."""
         ...
+
+
+def lost_record(item: WorkItem, elapsed: float, why: str, status: str) -> dict[str, Any]:
+    """Return the record of an item whose worker overran (``timeout``) or was lost."""
+    stage = "timeout" if status == "timeout" else "worker"
+    return failure_record(item, stage, why, status, elapsed)
+
+
+def _closed_record(item: WorkItem) -> dict[str, Any]:
+    return lost_record(item, 0.0, "the worker pool is closed", "error")
 
 
 class _Worker:
@@ -81,15 +104,23 @@ class _Worker:
         )
         os.close(write_fd)
         self.results: IO[str] = os.fdopen(read_fd, "r", encoding="utf-8")
-        self.item: WorkItem | None = None
-        self.started = 0.0
-        self._buffer = ""
 
-    def send(self, item: WorkItem, now: float) -> None:
+    def send(self, item: WorkItem) -> bool:
+        """Hand the worker an item; False when it is gone (its stdin is closed)."""
         assert self.proc.stdin is not None
-        self.item, self.started = item, now
-        self.proc.stdin.write(json.dumps(item.to_record()) + "\n")
-        self.proc.stdin.flush()
+        try:
+            self.proc.stdin.write(json.dumps(item.to_record()) + "\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, ValueError):
+            return False
+        return True
+
+    def wait_readable(self, deadline: float, clock: Callable[[], float]) -> bool:
+        """Wait until a record (or end-of-file) can be read; False at ``deadline``."""
+        while (remaining := deadline - clock()) > 0:
+            if select.select([self.results], [], [], min(remaining, NO_LIMIT_S))[0]:
+                return True
+        return False
 
     def read_record(self) -> dict[str, Any] | None:
         """Read one record line; None when the worker died (EOF)."""
@@ -99,41 +130,165 @@ class _Worker:
         record: dict[str, Any] = json.loads(line)
         return record
 
-    def stderr_tail(self) -> str:
+    def exit_reason(self) -> str:
+        """Reap a worker whose records ended and say why it stopped."""
+        try:
+            code = self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:  # it closed its records but lives on
+            self.signal_group()
+            code = self.proc.wait()
+        tail = ""
         with contextlib.suppress(OSError, ValueError):
             self.log.seek(max(0, self.log.seek(0, os.SEEK_END) - 2000))
-            return self.log.read().decode("utf-8", "replace")
-        return ""
+            tail = self.log.read().decode("utf-8", "replace")
+        lines = tail.strip().splitlines()
+        return f"worker exited with code {code}" + (f": {lines[-1]}" if lines else "")
 
-    def kill(self) -> None:
+    def signal_group(self) -> None:
+        """SIGKILL the worker's process group (not reaped yet, so the group id is its own)."""
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(self.proc.pid, signal.SIGKILL)
-        self.proc.wait()
-        self.close_pipes()
 
-    def close(self) -> None:
-        """Ask the worker to finish (stdin EOF); kill it if it does not."""
+    def end_input(self) -> None:
+        """Close the worker's stdin: an idle worker then finishes by itself."""
         if self.proc.stdin is not None:
             with contextlib.suppress(OSError):
                 self.proc.stdin.close()
+
+    def kill(self) -> None:
+        self.signal_group()
+        self.proc.wait()
+        self._close_pipes()
+
+    def close(self) -> None:
+        """Ask the worker to finish (stdin EOF); kill it if it does not."""
+        self.end_input()
         try:
             self.proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
-            self.kill()
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(self.proc.pid, signal.SIGKILL)  # leftovers of the group
-        self.close_pipes()
+            self.signal_group()
+            self.proc.wait()
+        self.signal_group()  # leftovers of the group, before its id can be reused
+        self._close_pipes()
 
-    def close_pipes(self) -> None:
+    def _close_pipes(self) -> None:
         for stream in (self.results, self.proc.stdin, self.log):
             if stream is not None:
                 with contextlib.suppress(OSError):
                     stream.close()
 
 
-def _lost_record(item: WorkItem, elapsed: float, why: str, status: str) -> dict[str, Any]:
-    stage = "timeout" if status == "timeout" else "worker"
-    return failure_record(item, stage, why, status, elapsed)
+class WorkerPool:
+    """Worker processes that stay alive between items, each running one item at a time.
+
+    Callers bound the concurrency (a thread per worker: ``LocalExecutor``'s threads, a Dask
+    worker's threads), so ``run`` takes an idle worker or starts one, never waits for one.
+    Safe to use from several threads.
+    """
+
+    def __init__(
+        self, command: Sequence[str] = WORKER_COMMAND, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self._command = tuple(command)
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._idle: list[_Worker] = []
+        self._busy: set[_Worker] = set()
+        self._closed = False
+        #: Worker processes started so far (a replaced worker counts again).
+        self.started = 0
+        # Linux's parent-death signal follows the *thread* that started a child: start every
+        # worker from one thread that lives as long as the pool, so that no worker dies with
+        # a short-lived caller thread (Dask's task threads may come and go).
+        self._spawner = ThreadPoolExecutor(1, thread_name_prefix="nsplan-spawn")
+
+    def start(self, count: int) -> None:
+        """Start ``count`` idle workers now, so that the first items do not wait for them."""
+        for _ in range(count):
+            worker = self._spawn()
+            with self._lock:
+                if not self._closed:
+                    self._idle.append(worker)
+                    continue
+            worker.kill()
+
+    def pids(self) -> list[int]:
+        """Return the process ids of the live workers, sorted."""
+        with self._lock:
+            return sorted(w.proc.pid for w in (*self._idle, *self._busy))
+
+    def run(self, item: WorkItem, limit_s: float) -> dict[str, Any]:
+        """Run ``item`` on an idle worker, killed at ``limit_s`` seconds; return its record.
+
+        A worker that overruns is killed (its whole group) and one that dies is reaped;
+        either way the record says so and the next item gets a new worker.
+        """
+        with self._lock:
+            if self._closed:
+                return _closed_record(item)
+            worker = self._idle.pop() if self._idle else None
+        try:
+            worker = worker or self._spawn()
+        except RuntimeError:  # the pool closed meanwhile: its spawner takes no more work
+            return _closed_record(item)
+        with self._lock:
+            self._busy.add(worker)
+            if self._closed:  # closed while it started: it gets the treatment of the busy
+                worker.signal_group()
+        keep = False
+        try:
+            record, keep = self._run_on(worker, item, limit_s)
+        finally:
+            with self._lock:
+                self._busy.discard(worker)
+                keep = keep and not self._closed
+                if keep:
+                    self._idle.append(worker)
+            if not keep:
+                worker.kill()
+        return record
+
+    def _spawn(self) -> _Worker:
+        with self._lock:
+            self.started += 1
+        return self._spawner.submit(_Worker, self._command).result()
+
+    def _run_on(
+        self, worker: _Worker, item: WorkItem, limit_s: float
+    ) -> tuple[dict[str, Any], bool]:
+        """Return the item's record and whether the worker may take another item."""
+        start = self._clock()
+        sent = worker.send(item)
+        if sent and not worker.wait_readable(start + limit_s, self._clock):
+            elapsed = self._clock() - start
+            why = f"killed after {elapsed:.1f} s (limit {limit_s:.1f} s)"
+            return lost_record(item, elapsed, why, "timeout"), False
+        record = worker.read_record() if sent else None
+        elapsed = self._clock() - start
+        if record is None:
+            return lost_record(item, elapsed, worker.exit_reason(), "error"), False
+        # What the harness adds to the planner's own wall time: generating and parsing the
+        # problem, validating the plan, and the round trip to the worker.
+        record["harness_time_s"] = elapsed
+        record["overhead_s"] = max(0.0, elapsed - float(record.get("planner_wall_s") or 0.0))
+        return record, True
+
+    def close(self) -> None:
+        """Stop every worker: idle ones finish (stdin closed), busy ones are killed.
+
+        A busy worker's thread reaps it and returns a lost record; idle workers are asked
+        to finish all at once, then waited for.
+        """
+        with self._lock:
+            self._closed = True
+            idle, self._idle = self._idle, []
+            for worker in self._busy:
+                worker.signal_group()
+        for worker in idle:
+            worker.end_input()
+        for worker in idle:
+            worker.close()
+        self._spawner.shutdown(wait=False)
 
 
 @dataclass
@@ -144,147 +299,21 @@ class LocalExecutor:
     clock: Callable[[], float] = time.monotonic
     hard_limit: Callable[[WorkItem], float] = hard_limit_s
     #: The worker's command line; the result descriptor's number is appended.
-    worker_command: Sequence[str] = (sys.executable, "-m", "nsplan.bench")
+    worker_command: Sequence[str] = WORKER_COMMAND
 
     def __post_init__(self) -> None:
         if not 1 <= self.jobs <= 256:
             raise ConfigError(f"--jobs must lie in 1..256, got {self.jobs}")
 
     def run(self, items: Iterable[WorkItem], on_record: OnRecord) -> None:
-        """Run items on the workers; kill and replace a worker whose item overruns."""
-        queue = deque(items)
-        workers: list[_Worker] = []
-        sel = selectors.DefaultSelector()
+        """Run items on the workers, one thread waiting on each; report in completion order."""
+        pool = WorkerPool(self.worker_command, self.clock)
+        threads = ThreadPoolExecutor(self.jobs, thread_name_prefix="nsplan-item")
         try:
-            while queue or any(w.item is not None for w in workers):
-                # Hand items to idle workers, starting workers as needed.
-                while queue and (len(workers) < self.jobs or any(w.item is None for w in workers)):
-                    idle = next((w for w in workers if w.item is None), None)
-                    if idle is None:
-                        idle = _Worker(self.worker_command)
-                        workers.append(idle)
-                        sel.register(idle.results, selectors.EVENT_READ, idle)
-                    idle.send(queue.popleft(), self.clock())
-                deadlines = [w.started + self.hard_limit(w.item) for w in workers if w.item]
-                timeout = max(0.0, min(deadlines, default=0.0) - self.clock())
-                for key, _ in sel.select(timeout=min(timeout, 1.0)):
-                    worker: _Worker = key.data
-                    self._collect(worker, workers, sel, on_record)
-                now = self.clock()
-                for worker in list(workers):
-                    item = worker.item
-                    if item is not None and now - worker.started > self.hard_limit(item):
-                        on_record(
-                            _lost_record(
-                                item,
-                                now - worker.started,
-                                f"killed after {now - worker.started:.1f} s "
-                                f"(limit {self.hard_limit(item):.1f} s)",
-                                "timeout",
-                            )
-                        )
-                        self._drop(worker, workers, sel, kill=True)
+            futures = [threads.submit(pool.run, item, self.hard_limit(item)) for item in items]
+            for future in as_completed(futures):
+                on_record(future.result())
         finally:
-            for worker in workers:
-                with contextlib.suppress(Exception):
-                    sel.unregister(worker.results)
-                worker.kill() if worker.item is not None else worker.close()
-            sel.close()
-
-    def _collect(
-        self, worker: _Worker, workers: list[_Worker], sel: Any, on_record: OnRecord
-    ) -> None:
-        item = worker.item
-        if item is None:
-            return
-        elapsed = self.clock() - worker.started
-        record = worker.read_record()
-        if record is None:  # the worker died: record why, replace it
-            code = worker.proc.wait()
-            tail = worker.stderr_tail().strip().splitlines()
-            reason = f"worker exited with code {code}" + (f": {tail[-1]}" if tail else "")
-            on_record(_lost_record(item, elapsed, reason, "error"))
-            self._drop(worker, workers, sel, kill=True)
-            return
-        # What the harness adds to the planner's own wall time: generating and parsing the
-        # problem, validating the plan, and the round trip to the worker.
-        record["harness_time_s"] = elapsed
-        record["overhead_s"] = max(0.0, elapsed - float(record.get("planner_wall_s") or 0.0))
-        worker.item = None
-        on_record(record)
-
-    @staticmethod
-    def _drop(worker: _Worker, workers: list[_Worker], sel: Any, *, kill: bool) -> None:
-        with contextlib.suppress(Exception):
-            sel.unregister(worker.results)
-        workers.remove(worker)
-        worker.kill() if kill else worker.close()
-
-
-def run_isolated(item_record: dict[str, Any]) -> dict[str, Any]:
-    """Run one item in a fresh worker process under its wall-time limit (used on Dask)."""
-    item = WorkItem.from_record(item_record)
-    records: list[dict[str, Any]] = []
-    LocalExecutor(1).run([item], records.append)
-    return records[0]
-
-
-#: Address schemes of a Dask scheduler that ``--scheduler`` takes.
-_SCHEDULER_SCHEMES = ("tcp", "tls")
-
-
-def check_scheduler_address(address: str) -> None:
-    """Raise ConfigError unless ``address`` reads ``tcp://HOST:PORT`` (or ``tls://``).
-
-    Checked when the executor is made, so a mistyped address is refused before a run
-    folder is created, not when the first item is submitted.
-    """
-    from urllib.parse import urlsplit
-
-    bad = ConfigError(f"--scheduler {address!r}: give a Dask scheduler address, tcp://HOST:PORT")
-    try:
-        parts = urlsplit(address)
-        port = parts.port
-    except ValueError:
-        raise bad from None
-    if parts.scheme not in _SCHEDULER_SCHEMES or not parts.hostname or not port:
-        raise bad
-    if parts.path not in ("", "/") or parts.query or parts.fragment:
-        raise bad
-
-
-@dataclass
-class DaskExecutor:
-    """Submit items to a Dask distributed cluster at ``address`` (``tcp://HOST:PORT``)."""
-
-    address: str
-
-    def __post_init__(self) -> None:
-        check_scheduler_address(self.address)
-
-    def run(self, items: Iterable[WorkItem], on_record: OnRecord) -> None:
-        """Submit every item; records arrive as the cluster finishes them."""
-        try:
-            from distributed import Client, as_completed
-        except ImportError as exc:
-            raise ConfigError(
-                "--scheduler needs Dask: pip install 'nsplan[bench]' (dask, distributed)"
-            ) from exc
-        try:
-            client = Client(self.address, timeout=30)  # type: ignore[no-untyped-call]
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ConfigError(f"cannot reach the Dask scheduler at {self.address}: {exc}") from exc
-        try:
-            pending = {
-                client.submit(run_isolated, item.to_record(), pure=False, key=f"nsplan-{i}"): item
-                for i, item in enumerate(items)
-            }
-            for future in as_completed(pending):  # type: ignore[no-untyped-call]
-                item = pending[future]
-                try:
-                    record = future.result()
-                except Exception as exc:  # a lost Dask worker: record it, go on
-                    record = _lost_record(item, 0.0, f"dask: {type(exc).__name__}: {exc}", "error")
-                on_record(record)
-        finally:
-            client.close()  # type: ignore[no-untyped-call]
+            threads.shutdown(wait=False, cancel_futures=True)
+            pool.close()  # busy workers are killed, so their threads return at once
+            threads.shutdown(wait=True)
