@@ -324,5 +324,5 @@ def test_choice_by_kind_passes_over_nsplan() -> None:
     """UP's factory, choosing an engine by kind, finds nsplan unable for a numeric problem."""
     from unified_planning.exceptions import UPNoSuitableEngineAvailableException
 
-    with pytest.raises(UPNoSuitableEngineAvailableException, match=r"\| nsplan +\| False"):
+    with pytest.raises(UPNoSuitableEngineAvailableException, match=r"\| nsplan +\|[^\n]*False"):
         OneshotPlanner(problem_kind=numeric_fluent().kind)

@@ -227,3 +227,41 @@ def test_model_method_asks_the_embedded_model_and_closes_it() -> None:
         assert_valid_by_up(problem, result)
     else:
         assert result.log_messages[0].level.name == "ERROR"
+
+
+_SAME_BYTES = """
+import nsplan.up
+from unified_planning.io import PDDLReader
+from unified_planning.shortcuts import OneshotPlanner, get_environment
+get_environment().credits_stream = None
+problem = PDDLReader().parse_problem({domain!r}, {problem!r})
+writer = nsplan.up.translate(problem).writer
+print(writer.get_domain(), writer.get_problem())
+with OneshotPlanner(name="nsplan", params={{"method": "fd:alias=lama-first"}}) as planner:
+    print(planner.solve(problem, timeout=60).plan)
+"""
+
+
+@pytest.mark.slow
+def test_same_text_and_plan_under_every_hash_seed() -> None:
+    """Caldera's constants (UP keeps them in sets) are written, named and planned with in
+    one order: two ``PYTHONHASHSEED``s give the same PDDL and the same plan."""
+    import os
+    import subprocess
+    import sys
+
+    base = DATA / "corpus-sample" / "caldera-opt18"
+    code = _SAME_BYTES.format(domain=str(base / "domain.pddl"), problem=str(base / "p01.pddl"))
+    outputs = []
+    for seed in ("1", "2"):
+        done = subprocess.run(
+            [sys.executable, "-c", code],
+            env={**os.environ, "PYTHONHASHSEED": seed},
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=True,
+        )
+        outputs.append(done.stdout)
+    assert "(:constants" in outputs[0] and "SequentialPlan" in outputs[0]
+    assert outputs[0] == outputs[1]

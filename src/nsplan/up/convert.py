@@ -11,11 +11,13 @@ needs no second model of UP's expressions here.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from unified_planning.exceptions import UPException
 from unified_planning.io import PDDLWriter
+from unified_planning.io.pddl_writer import ObjectsExtractor
 from unified_planning.model import InstantaneousAction, Object
 from unified_planning.plans import ActionInstance, SequentialPlan
 
@@ -76,11 +78,55 @@ def translate(problem: Any) -> Translation:
     ``rewrite_bool_assignments``), which nsplan reads. The reader is not strict: the writer
     leaves out ``:typing`` for hierarchical types, a requirement VAL and Fast Downward do not
     insist on either. Raises the reader's ``UnsupportedPDDLError`` or ``PDDLError`` for text
-    it refuses, and UP's errors for a problem the writer cannot write.
+    it refuses, and UP's errors for a problem the writer cannot write. The text is the same
+    under every hash seed (``_constants_in_problem_order``).
     """
     writer = PDDLWriter(problem, rewrite_bool_assignments=True)
+    _constants_in_problem_order(writer, problem)
     domain_text = writer.get_domain()
     problem_text = writer.get_problem()
     domain = parse_domain(domain_text, "unified-planning domain")
     task = parse_problem(domain, problem_text, "unified-planning problem")
     return Translation(problem, writer, task)
+
+
+def _constants_in_problem_order(writer: Any, problem: Any) -> None:
+    """Make ``writer`` list (and so name) the domain's constants in the problem's order.
+
+    UP 1.3.0's writer keeps each type's constants in a set, so their order in the text, the
+    names given to clashing ones (``a`` or ``a_0``) and with them nsplan's grounding order
+    and tie-breaking would follow the hash seed. It collects them before writing when
+    none are there yet; collecting them here first (its own ``_populate_domain_objects``)
+    into ordered sets leaves it the same contents in one order.
+    """
+    rank = {obj: i for i, obj in enumerate(problem.all_objects)}
+    writer._populate_domain_objects(ObjectsExtractor())
+    ordered = _ByType(rank)
+    for typ, objects in writer.domain_objects.items():
+        ordered[typ] = _InOrder(objects, rank)
+    writer.domain_objects = ordered
+
+
+class _InOrder(set[Any]):
+    """A set of objects that iterates in the problem's order (by name after it)."""
+
+    def __init__(self, items: Any, rank: dict[Any, int]) -> None:
+        super().__init__(items)
+        self._rank = rank
+
+    def __iter__(self) -> Iterator[Any]:
+        key = self._rank
+        return iter(sorted(set.__iter__(self), key=lambda o: (key.get(o, len(key)), o.name)))
+
+
+class _ByType(dict[Any, _InOrder]):
+    """Constants by type; a type the writer adds later (a cost's constants) is ordered too."""
+
+    def __init__(self, rank: dict[Any, int]) -> None:
+        super().__init__()
+        self._rank = rank
+
+    def setdefault(self, key: Any, default: Any = None) -> _InOrder:
+        if key not in self:
+            self[key] = _InOrder((), self._rank)
+        return self[key]
