@@ -165,6 +165,7 @@ def test_time_limit_maps_to_timeout() -> None:
         ({"seed": "1"}, ConfigError, "seed must be an integer"),
         ({"memory_mb": -5}, ConfigError, "memory limit"),
         ({"llm": "no-such-backend"}, LLMConfigError, "no-such-backend"),
+        ({"method": "symbolic", "llm": "gguf:/no/such.gguf"}, LLMConfigError, "not found"),
     ],
 )
 def test_bad_parameters_are_refused_when_the_engine_is_built(
@@ -173,6 +174,15 @@ def test_bad_parameters_are_refused_when_the_engine_is_built(
     """A wrong method, parameter or model spec fails at ``OneshotPlanner(...)``, typed."""
     with pytest.raises(error, match=text):
         OneshotPlanner(name="nsplan", params=params)
+
+
+def test_infinite_timeout_is_no_limit() -> None:
+    """``timeout=math.inf`` is "no limit", as for nsplan's budgets, not an error."""
+    import math
+
+    problem = generated("blocksworld-new", 3)
+    with OneshotPlanner(name="nsplan") as planner:
+        assert_valid_by_up(problem, planner.solve(problem, timeout=math.inf))
 
 
 def test_a_method_without_a_model_never_builds_one() -> None:

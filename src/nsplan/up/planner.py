@@ -6,8 +6,9 @@ spec is refused there, before any problem is given. Each ``solve`` writes the pr
 PDDL (``nsplan.up.convert``), builds the method afresh with the engine's seed (so two
 solves of one problem give the same plan), runs it under UP's ``timeout`` and maps nsplan's
 status onto UP's: the harness's statuses and UP's say the same things, so nothing is
-guessed. A language model is built only for a method that asks one, once per engine,
-and closed when the engine is (``with OneshotPlanner(...) as planner``).
+guessed. A language model is built only for a method that asks one, once per engine (its
+weights load at its first call), and closed when the engine is (``with OneshotPlanner(...)
+as planner``).
 """
 
 from __future__ import annotations
@@ -94,10 +95,14 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
         self._method = resolve_method(method)
         self._seed = seed
         self._memory_mb = Budget(memory_mb=memory_mb).memory_mb  # checked now
-        self._llm = llm
         spec = _model_spec(llm, self._method.uses_model)  # a bad spec is refused for any method
-        self._model_spec = spec if self._method.uses_model else None
+        self._owns_model = False
         self._model: WatchedModel | None = None
+        if self._method.uses_model:  # built now (a missing file is refused here), loaded later
+            from nsplan.llm import LanguageModel, WatchedModel, make_model
+
+            self._owns_model = not isinstance(llm, LanguageModel)
+            self._model = WatchedModel(llm if isinstance(llm, LanguageModel) else make_model(spec))
 
     @property
     def name(self) -> str:
@@ -128,7 +133,7 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
         """Close the model this engine built (UP calls this at the end of ``with``)."""
         if self._model is not None:
             model, self._model = self._model, None
-            if self._model_spec is not None:  # a caller's own model is the caller's to close
+            if self._owns_model:  # a caller's own model is the caller's to close
                 model.close()
 
     def _solve(
@@ -161,6 +166,7 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
             return self._result(_UP.UNSUPPORTED_PROBLEM, [_error(refused)])
         if timeout is not None and not timeout > 0:
             return self._result(_UP.TIMEOUT, [_error(f"time limit {timeout!r} s: nothing ran")])
+        budget = Budget(time_s=timeout, memory_mb=self._memory_mb)  # inf is no limit
         try:
             translation = translate(problem)
         except UnsupportedPDDLError as exc:
@@ -170,11 +176,10 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
             return self._result(_UP.INTERNAL_ERROR, [_error(message)])
         if translation.task.goal_condition is not None:
             return self._result(_UP.UNSUPPORTED_PROBLEM, [_error(_GOAL_CONDITION)])
-        planner = make_method(self._method, model=self._watched(timeout), seed=self._seed)
         try:
-            result = planner.solve(
-                translation.task, Budget(time_s=timeout, memory_mb=self._memory_mb)
-            )
+            model = self._watched(budget.time_s)
+            planner = make_method(self._method, model=model, seed=self._seed)
+            result = planner.solve(translation.task, budget)
         except NsplanError as exc:  # no planning attempted: a missing binary, a model error
             return self._result(_UP.INTERNAL_ERROR, [_error(f"{type(exc).__name__}: {exc}")])
         metrics = _metrics(result, self._method.label)
@@ -197,20 +202,16 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
     ) -> Any:
         return PlanGenerationResult(status, plan, self.name, metrics=metrics, log_messages=logs)
 
-    def _watched(self, timeout: float | None) -> WatchedModel | None:
+    def _watched(self, limit: float | None) -> WatchedModel | None:
         """Return the method's model with this solve's deadline on every call (None: none).
 
-        Built at the first solve that needs it (a model spec costs nothing until then) and
-        kept for the next, so the weights load once per engine.
+        One model per engine, so its weights load once (at its first call) for every solve.
         """
-        if not self._method.uses_model:
-            return None
-        from nsplan.llm import Deadline, LanguageModel, WatchedModel, make_model
-
         if self._model is None:
-            inner = self._llm if isinstance(self._llm, LanguageModel) else None
-            self._model = WatchedModel(inner if inner is not None else make_model(self._model_spec))
-        self._model.deadline = Deadline.after(timeout) if timeout is not None else None
+            return None
+        from nsplan.llm import Deadline
+
+        self._model.deadline = Deadline.after(limit) if limit is not None else None
         return self._model
 
 
