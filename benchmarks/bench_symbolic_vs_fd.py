@@ -15,16 +15,26 @@ It also says how many distinct problems (by content) each cell rests on.
 
     PYTHONPATH=src python benchmarks/bench_symbolic_vs_fd.py --ns 6,10 --problems 5 \\
         --seed 2026 --reference-time 60
+
+``--ipc DIR`` instead runs the nsplan methods and lama-first on IPC problem files (DIR holds
+``domain.pddl`` and ``prob*.pddl``, e.g. classical-domains' ``blocks`` or ``gripper``,
+fetched beforehand; ``--ipc-glob`` picks the files) and compares each plan with lama-first's:
+
+    PYTHONPATH=src python benchmarks/bench_symbolic_vs_fd.py \\
+        --ipc classical-domains/classical/blocks --ipc-glob 'probBLOCKS-*.pddl'
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from nsplan.domains import get_domain
+from nsplan.errors import NsplanError
 from nsplan.model import Task, problem_hash, validate
 from nsplan.pddl import parse_task
 from nsplan.pipeline import make_method
@@ -108,6 +118,48 @@ def _size(args: argparse.Namespace, dname: str, n: int) -> list[str]:
     return rows
 
 
+def _natural(path: Path) -> list[object]:
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", path.name)]
+
+
+def _ipc(args: argparse.Namespace) -> None:
+    """Compare each nsplan method with lama-first on every IPC problem file of a folder."""
+    folder = Path(args.ipc)
+    domain_text = (folder / "domain.pddl").read_text()
+    files, tasks = [], []
+    for f in sorted(folder.glob(args.ipc_glob), key=_natural):
+        try:
+            tasks.append(parse_task(domain_text, f.read_text()))
+            files.append(f)
+        except NsplanError as exc:  # e.g. a typed problem beside the untyped domain
+            print(f"skipped {f.name}: not a problem of {folder / 'domain.pddl'}: {exc}")
+    distinct = len({problem_hash(t) for t in tasks})
+    runs = {
+        spec: _run(spec, tasks, args.time_limit)
+        for spec in dict.fromkeys([*args.methods.split(";"), LAMA_FIRST])
+    }
+    lama = runs[LAMA_FIRST].lengths
+    print(f"{folder.name}: {len(files)} files ({args.ipc_glob}), {distinct} distinct problems")
+    print(
+        "| method | validated | median time s | total time s | total length | "
+        "no longer than lama-first | longer (worst ratio) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for spec, r in runs.items():
+        solved = [x for x in r.lengths if x is not None]
+        both = [(f, g, b) for f, g, b in zip(files, r.lengths, lama, strict=True) if g and b]
+        pairs = [(g, b) for _, g, b in both]
+        longer = [(f, g / b) for f, g, b in both if g > b]
+        worst = f"{len(longer)} ({max(x for _, x in longer):.2f})" if longer else "0"
+        print(
+            f"| {spec} | {len(solved)}/{len(tasks)} | {_cell(r.times)} | {sum(r.times):.1f} | "
+            f"{sum(solved)} | {sum(1 for g, b in pairs if g <= b)}/{len(pairs)} | {worst} |",
+            flush=True,
+        )
+        for f, x in longer:
+            print(f"  {spec}: {f.name} {x:.2f}x lama-first's length")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ns", default="6,10")
@@ -118,7 +170,12 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--fdss-max-n", type=int, default=6, help="largest n fdss-1 runs on")
     ap.add_argument("--reference-time", type=float, default=300.0, help="0: no reference run")
+    ap.add_argument("--ipc", help="a folder of IPC problems: compare with lama-first on them")
+    ap.add_argument("--ipc-glob", default="prob*.pddl", help="the problem files of --ipc")
     args = ap.parse_args()
+    if args.ipc:
+        _ipc(args)
+        return
     print(
         "| domain | n | method | validated | median time s | median length | "
         "median length / best known | worst | notes |"
