@@ -20,7 +20,7 @@ from unified_planning.engines import Credits
 from unified_planning.model import ProblemKind
 from unified_planning.model.problem_kind_versioning import LATEST_PROBLEM_KIND_VERSION
 
-__all__ = ["CREDITS", "supported_kind", "unsupported_features"]
+__all__ = ["CREDITS", "NsplanKinds", "supported_kind", "unsupported_features"]
 
 #: Each feature group of ``ProblemKind`` with the features of it nsplan supports.
 _FEATURES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -86,3 +86,26 @@ def unsupported_features(kind: Any) -> tuple[str, ...]:
         return ()
     extra = sorted(set(kind.features) - set(supported.features))
     return tuple(extra) or ("(a feature of another problem-kind version)",)
+
+
+class NsplanKinds:
+    """What both nsplan engines tell unified-planning about themselves: credits and kinds.
+
+    A mixin placed before UP's ``Engine`` in each engine's bases, so the planner and the
+    validator declare the same problem kinds from one place.
+    """
+
+    @staticmethod
+    def get_credits(**kwargs: Any) -> Any:
+        """Return the credits UP prints when the engine is chosen."""
+        return CREDITS
+
+    @staticmethod
+    def supported_kind() -> Any:
+        """Return the problem kind nsplan's PDDL reader takes (see the module doc)."""
+        return supported_kind()
+
+    @staticmethod
+    def supports(problem_kind: Any) -> bool:
+        """Tell whether nsplan takes problems of ``problem_kind``."""
+        return not unsupported_features(problem_kind)

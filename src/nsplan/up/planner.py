@@ -32,7 +32,7 @@ from unified_planning.model import Problem
 from nsplan.errors import ConfigError, NsplanError, UnsupportedPDDLError
 from nsplan.pipeline.methods import make_method, resolve_method
 from nsplan.planners.base import Budget, PlanResult, Status
-from nsplan.up.capabilities import CREDITS, supported_kind, unsupported_features
+from nsplan.up.capabilities import NsplanKinds, unsupported_features
 from nsplan.up.convert import translate
 
 if TYPE_CHECKING:
@@ -65,7 +65,7 @@ _GOAL_CONDITION = (
 )
 
 
-class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is untyped
+class NsplanPlanner(NsplanKinds, Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is untyped
     """Plan a UP problem with one nsplan method.
 
     Parameters (UP's ``params``): ``method``, an nsplan method spec (default
@@ -108,21 +108,6 @@ class NsplanPlanner(Engine, OneshotPlannerMixin):  # type: ignore[misc]  # UP is
     def name(self) -> str:
         """Return the engine's name with its method, as results and credits show it."""
         return f"nsplan ({self._method.label})"
-
-    @staticmethod
-    def get_credits(**kwargs: Any) -> Any:
-        """Return the credits UP prints when the engine is chosen."""
-        return CREDITS
-
-    @staticmethod
-    def supported_kind() -> Any:
-        """Return the problem kind nsplan's PDDL reader takes (``nsplan.up.capabilities``)."""
-        return supported_kind()
-
-    @staticmethod
-    def supports(problem_kind: Any) -> bool:
-        """Tell whether nsplan takes problems of ``problem_kind``."""
-        return not unsupported_features(problem_kind)
 
     @staticmethod
     def satisfies(optimality_guarantee: Any) -> bool:

@@ -26,13 +26,13 @@ from unified_planning.plans import PlanKind
 
 from nsplan.errors import ConfigError, NsplanError
 from nsplan.model import FailureKind, validate
-from nsplan.up.capabilities import CREDITS, supported_kind, unsupported_features
+from nsplan.up.capabilities import NsplanKinds, unsupported_features
 from nsplan.up.convert import translate
 
 __all__ = ["NsplanValidator"]
 
 
-class NsplanValidator(Engine, PlanValidatorMixin):  # type: ignore[misc]  # UP is untyped
+class NsplanValidator(NsplanKinds, Engine, PlanValidatorMixin):  # type: ignore[misc]  # UP is untyped
     """Validate sequential plans of the problems nsplan supports; takes no parameters."""
 
     def __init__(self, **unknown: Any) -> None:
@@ -44,21 +44,6 @@ class NsplanValidator(Engine, PlanValidatorMixin):  # type: ignore[misc]  # UP i
     def name(self) -> str:
         """Return the engine's name, as results show it."""
         return "nsplan-validator"
-
-    @staticmethod
-    def get_credits(**kwargs: Any) -> Any:
-        """Return the credits UP prints when the engine is chosen."""
-        return CREDITS
-
-    @staticmethod
-    def supported_kind() -> Any:
-        """Return the problem kind nsplan's PDDL reader takes (``nsplan.up.capabilities``)."""
-        return supported_kind()
-
-    @staticmethod
-    def supports(problem_kind: Any) -> bool:
-        """Tell whether nsplan validates plans of problems of ``problem_kind``."""
-        return not unsupported_features(problem_kind)
 
     @staticmethod
     def supports_plan(plan_kind: Any) -> bool:
