@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import random
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -210,3 +211,38 @@ def test_the_pipeline_keeps_the_improvement_within_the_time_limit() -> None:
     assert result.plan is not None and validate(task, result.plan).valid
     assert result.details["trace"]["improvement"]["stopped"] == "time"
     assert result.stats["time_improvement_s"] <= 0.5 + 0.05
+
+
+def test_elimination_stops_at_the_deadline_with_a_valid_plan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Greedy elimination asks before each step: it overran the improver's deadline by its
+    whole quadratic pass (about 0.1 s on a Barman-new plan) before it could be stopped."""
+    from nsplan.pipeline import eliminate_actions
+
+    task, witness = _witness("blocksworld-new", 3)
+    padded = _padded(task, witness, 3, random.Random(4))
+    asked = itertools.count()
+    assert eliminate_actions(task, padded, should_stop=lambda: True) == padded
+    shortened = eliminate_actions(task, padded, should_stop=lambda: next(asked) >= 2)
+    assert validate(task, shortened).valid and len(shortened) <= len(padded)
+    assert next(asked) == 3, "asked once per step tried, and not after it said stop"
+    assert len(eliminate_actions(task, padded)) < len(padded)
+    # The improver hands it its own deadline: its stop signal is the improver's clock.
+    import nsplan.pipeline.improve as improve
+
+    given: list[Callable[[], bool] | None] = []
+
+    def spy(
+        task: Task, plan: Plan, max_length: int = 400, should_stop: Callable[[], bool] | None = None
+    ) -> Plan:
+        given.append(should_stop)
+        return eliminate_actions(task, plan, max_length, should_stop)
+
+    now = [0.0]
+    monkeypatch.setattr(improve, "eliminate_actions", spy)
+    PlanImprover(5.0, clock=lambda: now[0], max_window=2, min_window=2).improve(task, padded)
+    stop = given[0]
+    assert stop is not None and not stop()
+    now[0] = 10.0  # past the improver's 5 s deadline
+    assert stop()

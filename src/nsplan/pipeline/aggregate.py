@@ -10,7 +10,7 @@ nsplan's validator on the whole original problem, and VAL's too when a binary is
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from nsplan.errors import GroundingError, ValidatorError
@@ -30,12 +30,20 @@ def join_plans(plans: Sequence[Plan]) -> Plan:
     return Plan(tuple(steps))
 
 
-def eliminate_actions(task: Task, plan: Plan, max_length: int = 400) -> Plan:
+def eliminate_actions(
+    task: Task,
+    plan: Plan,
+    max_length: int = 400,
+    should_stop: Callable[[], bool] | None = None,
+) -> Plan:
     """Return ``plan`` with greedily eliminable steps removed (never longer, still valid).
 
     For each step in turn, drop it and every later step that becomes inapplicable; keep the
     shorter plan if it still reaches the goal. Plans over ``max_length`` steps are returned
     as they are (the check is quadratic). An invalid input plan is returned unchanged.
+    ``should_stop`` is asked before each step is tried: when it says so, the plan shortened
+    so far is returned (every accepted removal keeps it valid), so a caller with a deadline
+    is not held up by a long plan's quadratic pass.
     """
     if len(plan) > max_length or not validate(task, plan).valid:
         return plan
@@ -45,6 +53,8 @@ def eliminate_actions(task: Task, plan: Plan, max_length: int = 400) -> Plan:
         return plan
     i = 0
     while i < len(actions):
+        if should_stop is not None and should_stop():
+            break
         state = task.init
         for a in actions[:i]:
             state = a.apply_unchecked(state)

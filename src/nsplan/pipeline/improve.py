@@ -348,7 +348,7 @@ class _Windows:
     def eliminate(self, task: Task) -> bool:
         """Run greedy action elimination on the current plan; tell whether it shortened it."""
         current = self.plan()
-        shorter = eliminate_actions(task, current)
+        shorter = eliminate_actions(task, current, should_stop=self.out_of_time)
         if len(shorter) >= len(current):
             return False
         self.indices = [self._index[(s.name, s.args)] for s in shorter]
