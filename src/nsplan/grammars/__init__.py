@@ -9,7 +9,7 @@ backends that cannot apply them drop them and say so.
 """
 
 from nsplan.grammars.literals import literal_list_grammar
-from nsplan.grammars.plan import gbnf_literal, plan_grammar
+from nsplan.grammars.plan import action_text, gbnf_literal, plan_grammar, step_grammar
 from nsplan.grammars.problem import (
     DomainSignature,
     candidate_objects,
@@ -19,10 +19,12 @@ from nsplan.grammars.problem import (
 
 __all__ = [
     "DomainSignature",
+    "action_text",
     "candidate_objects",
     "domain_signature",
     "gbnf_literal",
     "literal_list_grammar",
     "plan_grammar",
     "problem_grammar",
+    "step_grammar",
 ]

@@ -32,10 +32,12 @@ At least one line is required: an empty plan is never a useful sample.
 
 from __future__ import annotations
 
-from nsplan.errors import ConfigError
-from nsplan.model import Task
+from collections.abc import Sequence
 
-__all__ = ["gbnf_literal", "plan_grammar"]
+from nsplan.errors import ConfigError
+from nsplan.model import GroundAction, Task
+
+__all__ = ["action_text", "gbnf_literal", "plan_grammar", "step_grammar"]
 
 
 def gbnf_literal(text: str) -> str:
@@ -112,3 +114,25 @@ def plan_grammar(
             *top[1:],
         ]
     return "\n".join(top + rules) + "\n"
+
+
+def action_text(action: GroundAction) -> str:
+    """Return the plan line of ``action``: ``(name arg ...)``, as the plan grammar spells it."""
+    return "(" + " ".join((action.name, *action.args)) + ")"
+
+
+def step_grammar(actions: Sequence[GroundAction], *, first: bool) -> str:
+    """Return a GBNF grammar for one plan line: one of ``actions`` (sorted), or the end.
+
+    For ``constrain="applicable"`` (``nsplan.mcts.stepwise``): the caller passes the actions
+    applicable in the state its prefix reached, so every line the model writes is applicable.
+    The first line is just the action; a later line continues an assistant turn that ends
+    with the previous action, so it starts with its newline, and it is optional: a model may
+    end its turn instead (the empty continuation is the end marker), as it may after any
+    action under ``plan_grammar``. Raises ``ConfigError`` without an action to offer.
+    """
+    if not actions:
+        raise ConfigError("a step grammar needs at least one action to offer")
+    texts = sorted({action_text(a)[1:-1] for a in actions})
+    line = f'"(" ({_alternatives(texts)}) ")"'
+    return f"root ::= {line}\n" if first else f'root ::= ("\\n" {line})?\n'

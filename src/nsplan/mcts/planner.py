@@ -59,8 +59,10 @@ __all__ = [
 #: Sampling temperature by default: the paper's 0.0.
 DEFAULT_TEMPERATURE = 0.0
 #: What ``constrain`` may be: the plan grammar, the plan grammar whose first line must be
-#: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), or none.
-CONSTRAIN_MODES = ("grammar", "grammar-first", "none")
+#: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), every
+#: line sampled alone under the actions applicable in its state (``applicable``, beyond the
+#: paper too, see ``nsplan.mcts.stepwise``), or none.
+CONSTRAIN_MODES = ("grammar", "grammar-first", "applicable", "none")
 #: The share of a sub-problem's time the model stages may use when a symbolic planner follows
 #: (the planner's own fallback, or the next planner of an ``auto`` chain). Half: a symbolic
 #: planner solves these sub-problems in well under a second when it can at all, but a model
@@ -85,6 +87,9 @@ _STAT_KEYS = (
     "applicable_share",
     "checked_actions",
     "fallback_used",
+    "step_calls",
+    "step_prompt_tokens",
+    "step_completion_tokens",
 )
 
 
@@ -126,7 +131,9 @@ class MCTSPlanner:
         if resample_rounds < 0:
             raise ConfigError(f"resample rounds must be >= 0, not {resample_rounds}")
         if constrain not in CONSTRAIN_MODES:
-            raise ConfigError(f"constrain must be one of {', '.join(CONSTRAIN_MODES)}")
+            raise ConfigError(
+                f"constrain must be one of {', '.join(CONSTRAIN_MODES)}, not {constrain!r}"
+            )
         if not (math.isfinite(temperature) and 0.0 <= temperature <= 10.0):
             raise ConfigError(f"temperature must be in [0, 10], not {temperature}")
         if not (math.isfinite(model_share) and 0.0 < model_share <= 1.0):
@@ -151,6 +158,7 @@ class MCTSPlanner:
             resample_rounds=resample_rounds,
             tell_inapplicable=tell_inapplicable,
             constrain=constrain,
+            max_steps=max_lines,
         )
         self._constrain = constrain
         self._fallback = fallback
@@ -233,6 +241,8 @@ class MCTSPlanner:
                 "model_used_s": self._clock() - run.start,
             },
         }
+        if outcome.steps is not None:
+            details["stepwise"] = outcome.steps.to_record()
         if outcome.error:
             details["error"] = outcome.error
         return details

@@ -20,6 +20,7 @@ from nsplan.errors import LLMError
 from nsplan.llm import Deadline, Fallback, LanguageModel, LLMRequest
 from nsplan.mcts.sampling import PlanExample, SampledPlan, parse_samples, plan_prompt
 from nsplan.mcts.search import SearchResult, mcts_search
+from nsplan.mcts.stepwise import StepRequest, StepTally, sample_stepwise
 from nsplan.mcts.tree import DropReason, StateTree, build_tree
 from nsplan.model import Task, atom_str
 
@@ -42,6 +43,7 @@ class RoundsConfig:
     resample_rounds: int
     tell_inapplicable: bool
     constrain: str
+    max_steps: int = 40
 
 
 @dataclass(slots=True)
@@ -62,6 +64,8 @@ class RoundsOutcome:
     iterations: int = 0
     error: str = ""
     weights: str = "logprob"
+    #: The step calls' costs with ``constrain="applicable"`` (None otherwise).
+    steps: StepTally | None = None
 
     @property
     def found(self) -> bool:
@@ -81,7 +85,7 @@ class RoundsOutcome:
             "applicable_share": tree.applicable_share if tree else 0.0,
             "checked_actions": tree.checked if tree else 0,
             "fallback_used": 0,
-        }
+        } | (self.steps.stats() if self.steps else {})
 
     def tree_summary(self) -> dict[str, Any]:
         """Return the last tree's summary for ``details["tree"]`` (empty without a tree)."""
@@ -141,6 +145,44 @@ def _request(
     )
 
 
+def _sample(
+    model: LanguageModel,
+    task: Task,
+    config: RoundsConfig,
+    rnd: int,
+    notes: Sequence[str],
+    grammar: str | None,
+    deadline: Deadline | None,
+    out: RoundsOutcome,
+) -> tuple[SampledPlan, ...]:
+    """Sample one round's ``ns`` plans, in one request or line by line (``applicable``)."""
+    request = _request(task, config, rnd, notes, grammar, deadline)
+    if config.constrain == "applicable":
+        tally = out.steps = out.steps or StepTally()
+        spec = StepRequest(
+            request.messages,
+            config.ns,
+            config.temperature,
+            config.seed + rnd,
+            config.max_steps,
+            config.max_tokens,
+            deadline,
+        )
+        plans = sample_stepwise(model, task, spec, rnd * config.ns, tally)
+        if tally.grammar_dropped:
+            out.constrain = "applicable-dropped"
+        if not tally.logprobs:
+            out.weights = "frequency"
+        return plans
+    completion = model.complete(request)
+    if grammar is not None and Fallback.NO_GRAMMAR in completion.fallbacks:
+        out.constrain = "grammar-dropped"
+    new, kind = parse_samples(task, completion)
+    if kind == "frequency":
+        out.weights = "frequency"
+    return tuple(replace(p, index=rnd * config.ns + p.index) for p in new)
+
+
 def run_rounds(
     model: LanguageModel,
     task: Task,
@@ -165,18 +207,12 @@ def run_rounds(
         deadline = (
             None if model_deadline is None else Deadline.after(max(model_deadline - now, 1e-3))
         )
-        request = _request(task, config, rnd, notes, grammar, deadline)
         try:
-            completion = model.complete(request)
+            new = _sample(model, task, config, rnd, notes, grammar, deadline, out)
         except LLMError as exc:
             out.error = f"plan sampling failed: {exc}"
             break
-        if grammar is not None and Fallback.NO_GRAMMAR in completion.fallbacks:
-            out.constrain = "grammar-dropped"
-        new, kind = parse_samples(task, completion)
-        if kind == "frequency":
-            out.weights = "frequency"
-        out.plans.extend(replace(p, index=rnd * config.ns + p.index) for p in new)
+        out.plans.extend(new)
         tree = out.tree = build_tree(task, out.plans)
         left = None if model_deadline is None else max(model_deadline - clock(), 1e-3)
         search = out.search = mcts_search(

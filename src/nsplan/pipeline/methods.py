@@ -109,7 +109,7 @@ _MCTS: dict[str, Param] = {
     "ns": Param(int, 5, low=1, high=1000),
     "iterations": Param(int, 1000, low=1, high=100_000_000),
     "temperature": Param(float, 0.0, low=0.0, high=10.0),
-    "constrain": Param(str, "grammar", ("grammar", "grammar-first", "none")),
+    "constrain": Param(str, "grammar", ("grammar", "grammar-first", "applicable", "none")),
     "resample_rounds": Param(int, 0, low=0, high=100),
     "fallback": Param(str, "none", ("symbolic", "none")),
     "tree_dir": Param(str, None),
