@@ -77,6 +77,21 @@ def test_unsolvable_goal_fails_in_planning_stage_and_names_subgoal() -> None:
     assert result.failure_reason == result.details["failure_reason"]
 
 
+@pytest.mark.parametrize(
+    "spec", ["fd:alias=lama-first", "symbolic:decomposer=agenda", "symbolic:decomposer=none"]
+)
+def test_a_goal_proven_unreachable_from_the_initial_state_is_unsolvable(spec: str) -> None:
+    """Fast Downward's or the search's proof about the undivided goal (or a part of it) from
+    the initial state is a proof about the task: it was reported unsolved-incomplete, so
+    unified-planning heard UNSOLVABLE_INCOMPLETELY for a proven task."""
+    from nsplan.model import Literal
+
+    task = generated("blocksworld-new", 3)
+    bad = task.with_problem(goal=(Literal(("holding", ("b1",))), Literal(("hand-empty", ()))))
+    result = make_method(spec).solve(bad, Budget(time_s=30))
+    assert result.plan is None and result.status is Status.UNSOLVABLE, result.message
+
+
 def test_action_elimination_never_lengthens_and_keeps_validity() -> None:
     """Removing redundant steps keeps the plan valid and never makes it longer."""
     from nsplan.pipeline import eliminate_actions
@@ -125,6 +140,8 @@ def test_dead_end_after_a_subplan_backtracks_and_merges() -> None:
         _TwoSteps(), _DeadEndAfterFirst(task.init), max_depth=0, backtracks=0
     ).solve(task, Budget(time_s=30))
     assert no_backtrack.plan is None and no_backtrack.failure_stage == "planning"
+    # A dead end after a sub-plan says nothing about the task: no proof, not UNSOLVABLE.
+    assert no_backtrack.status is Status.UNSOLVED_INCOMPLETE
 
 
 def test_auto_hands_large_subproblems_to_fast_downward() -> None:
@@ -204,7 +221,8 @@ def test_a_subgoal_out_of_time_is_a_timeout_with_its_stage() -> None:
     assert result.message == f"planning: {result.failure_reason}"
     unsolved = NeuroSymbolicPlanner(NoDecomposer(), _DeadEndAfterFirst(frozenset()), max_depth=0)
     dead = unsolved.solve(task, Budget(30))
-    assert dead.status is Status.UNSOLVED_INCOMPLETE and dead.failure_stage == "planning"
+    # Its word that the undivided goal is unreachable from the initial state is a proof.
+    assert dead.status is Status.UNSOLVABLE and dead.failure_stage == "planning"
 
 
 def test_auto_passes_the_chosen_planners_typed_fields_on() -> None:

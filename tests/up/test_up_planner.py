@@ -122,12 +122,8 @@ def test_renamed_objects_and_actions_map_back_to_the_originals() -> None:
 
 
 def test_unsolvable_gives_nsplan_status_in_up_terms() -> None:
-    """A goal no action reaches: no plan, and UP hears what nsplan said, reason in the log.
-
-    Fast Downward proves it unsolvable; the ``fd`` method (a pipeline over the undivided
-    goal) reports that as unsolved-incomplete today, so the check is against nsplan's own
-    status on the same task rather than a fixed UP status.
-    """
+    """A goal no action reaches: Fast Downward proves it from the initial state, so nsplan
+    says unsolvable-proven and UP hears UNSOLVABLE_PROVEN, the reason in the log."""
     problem = _renamed_problem()
     lit, big = problem.fluent("Lit"), problem.object("A")
     problem.set_initial_value(lit(big), True)
@@ -136,11 +132,8 @@ def test_unsolvable_gives_nsplan_status_in_up_terms() -> None:
     with OneshotPlanner(name="nsplan", params={"method": method}) as planner:
         result = planner.solve(problem, timeout=30)
     direct = make_method(method).solve(nsplan.up.translate(problem).task, Budget(time_s=30))
-    expected = {
-        Status.UNSOLVABLE: UPStatus.UNSOLVABLE_PROVEN,
-        Status.UNSOLVED_INCOMPLETE: UPStatus.UNSOLVABLE_INCOMPLETELY,
-    }[direct.status]
-    assert result.status is expected and result.plan is None
+    assert direct.status is Status.UNSOLVABLE
+    assert result.status is UPStatus.UNSOLVABLE_PROVEN and result.plan is None
     (message,) = result.log_messages
     assert message.level.name == "ERROR" and "proved the task unsolvable" in message.message
 

@@ -295,6 +295,8 @@ class NeuroSymbolicPlanner:
                 **common,
             )
         status = Status.TIMEOUT if run.failure_timed_out else Status.UNSOLVED_INCOMPLETE
+        if run.proven_unsolvable:
+            status = Status.UNSOLVABLE
         return PlanResult(
             status,
             message=f"{run.failure_stage}: {run.failure_reason}",

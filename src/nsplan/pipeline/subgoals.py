@@ -242,6 +242,11 @@ class SubgoalLoop:
         run.status_of[rec["id"]] = status
         if reached is not None:
             return reached
+        if status is Status.UNSOLVABLE and state == run.task.init:
+            # Part of the goal (or all of it) unreachable from the initial state: no plan
+            # of the task exists, and the result may say so, not just "not found".
+            if set(subgoal) <= set(run.task.goal):
+                run.proven_unsolvable = True
         if status in _SPLITTABLE and depth < self.max_depth:
             split, reached = self._resplit(run, state, subgoal, depth, rec)
             if split:

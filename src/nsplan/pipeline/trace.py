@@ -103,6 +103,9 @@ class SolveRun:
     failure_reason: str | None = None
     #: Whether the failure recorded is running out of time (the result is then a TIMEOUT).
     failure_timed_out: bool = False
+    #: Whether a subgoal planner proved part of the task's goal unreachable from its initial
+    #: state: the task has no plan (the result is then UNSOLVABLE).
+    proven_unsolvable: bool = False
     #: Failed model calls of this run (from the ledger), by stage.
     model_errors: list[dict[str, str]] = field(default_factory=list)
 
