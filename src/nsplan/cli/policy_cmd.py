@@ -24,6 +24,8 @@ from nsplan.policy.heldout import (
 
 #: Problems per size for the plan task, per domain, of the shipped adapter's training set.
 DEFAULT_PROBLEMS = dict(SHIPPED_PROBLEMS)
+#: The sub-problems of v2's examples by default (the shortest sub-plans, docs/policy.md).
+V2_SUBGOALS = "landmarks"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -96,6 +98,32 @@ def _data_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=SHIPPED_SEED, help="first training seed (>= 1000)")
     p.add_argument("--jobs", type=bounded_int(1, 256), default=1, help="processes making examples")
+    p.add_argument(
+        "--prompt",
+        choices=("plan_policy_v1", "plan_policy_v2"),
+        default="plan_policy_v1",
+        help="the plan prompt of the examples (and the adapter's manifest); default v1",
+    )
+    p.add_argument(
+        "--subgoals",
+        choices=("agenda", "landmarks", "literal"),
+        help=f"the decomposer that makes the sub-problems (default: agenda for v1, "
+        f"{V2_SUBGOALS} for v2)",
+    )
+    p.add_argument(
+        "--suffixes",
+        action=argparse.BooleanOptionalAction,
+        help="also every state along each target sub-plan (default: on for v2, off for v1)",
+    )
+
+
+def _plan_data(args: argparse.Namespace) -> Any:
+    """Resolve --prompt, --subgoals and --suffixes into the plan examples' recipe."""
+    from nsplan.policy.plan_data import PlanData
+
+    v2 = args.prompt != "plan_policy_v1"
+    subgoals = args.subgoals or (V2_SUBGOALS if v2 else "agenda")
+    return PlanData(args.prompt, subgoals, v2 if args.suffixes is None else args.suffixes)
 
 
 def _problems(args: argparse.Namespace) -> dict[str, int]:
@@ -138,6 +166,7 @@ def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, 
     sizes = parse_n_range(args.sizes, "--sizes")
     problems = _problems(args)
     items = training_items(problems, sizes, args.secondary, seed=args.seed)
+    plan_data = _plan_data(args)
     sub_domains = [d for d in problems if d in EVAL_DOMAINS]
     print(
         f"holding out the evaluation problems and the sub-problems of "
@@ -150,7 +179,7 @@ def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, 
 
     def examples() -> Iterator[TrainingExample]:
         nonlocal skipped
-        for made in generate_problem_examples(items, heldout, jobs=args.jobs):
+        for made in generate_problem_examples(items, heldout, args.jobs, plan_data):
             skipped += made.skipped
             yield from made.examples
 
@@ -165,6 +194,7 @@ def _write_data(args: argparse.Namespace, path: Path, err: TextIO) -> dict[str, 
         "examples": count,
         "sha256": digest,
         "problems": len(items),
+        "plan_data": plan_data.to_record(),
         "skipped": skipped.to_record(),
         "heldout": {
             "problems": len(heldout.problems),
@@ -208,10 +238,12 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         lr=args.lr,
         seed=args.train_seed,
         threads=args.threads,
+        prompt=args.prompt,
     )
     if args.examples is None and not examples.exists():
         args.out.mkdir(parents=True, exist_ok=True)
         _write_data(args, examples, err)
+    _check_prompt(examples, args.prompt)
     # Otherwise the folder appears with the first checkpoint: bad examples leave nothing.
     with Progress(
         TextColumn("training"),
@@ -250,6 +282,19 @@ def run_train(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     )
     print(json.dumps(manifest, indent=1, sort_keys=True), file=out)
     return ExitCode.OK
+
+
+def _check_prompt(path: Path, prompt: str) -> None:
+    """Refuse examples whose plan prompts are not ``prompt``: the manifest would lie."""
+    from nsplan.policy.example_file import read_examples
+    from nsplan.policy.plan_data import prompt_matches
+
+    for ex in read_examples(path):
+        if ex.task == "plan" and not prompt_matches(prompt, ex.messages[-1].content):
+            raise ConfigError(
+                f"{path}: example {ex.key} is not written in --prompt {prompt}; "
+                "make the examples with the same --prompt"
+            )
 
 
 def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:

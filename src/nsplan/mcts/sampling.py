@@ -51,7 +51,9 @@ __all__ = [
     "SampledPlan",
     "SampledStep",
     "adapter_prompt",
+    "canonical_key",
     "domain_summary",
+    "open_goal",
     "parse_samples",
     "plan_prompt",
 ]
@@ -133,6 +135,44 @@ def _facts(state: frozenset[Atom]) -> str:
     return " ".join(sorted(atom_str(a) for a in state))
 
 
+def _natural(name: str) -> tuple[tuple[int, int | str], ...]:
+    """Split a name into text and number runs, so ``b2`` sorts before ``b10``."""
+    return tuple(
+        (0, int(part)) if part.isdigit() else (1, part) for part in re.findall(r"\d+|\D+", name)
+    )
+
+
+def canonical_key(atom: Atom) -> tuple[object, ...]:
+    """Order atoms by predicate, then arguments in natural order (``b2`` before ``b10``).
+
+    The open-goal prompt (``plan_policy_v2``) lists facts and goal literals in this order: a
+    pure function of the atoms, so the same state is the same text under every hash seed
+    and however the state was reached; a predicate's facts stand together, so a small
+    model reads one relation at a time; numbers in object names compare as numbers, as a
+    reader counts them.
+    """
+    pred, args = atom
+    return (pred, tuple(_natural(a) for a in args))
+
+
+def open_goal(
+    state: frozenset[Atom], goal: Sequence[Literal]
+) -> tuple[tuple[Literal, ...], tuple[Literal, ...]]:
+    """Split ``goal`` into (open, kept): the literals false in ``state``, and those true.
+
+    Both in canonical order (``canonical_key``, positive before negative), each literal once.
+    """
+    ordered = sorted(set(goal), key=lambda lit: (canonical_key(lit.atom), not lit.positive))
+    return (
+        tuple(lit for lit in ordered if not lit.holds(state)),
+        tuple(lit for lit in ordered if lit.holds(state)),
+    )
+
+
+def _canonical_facts(state: frozenset[Atom]) -> str:
+    return " ".join(atom_str(a) for a in sorted(state, key=canonical_key))
+
+
 def _goal(goal: Sequence[Literal]) -> str:
     return " ".join(str(lit) for lit in goal)
 
@@ -147,7 +187,10 @@ def plan_prompt(
     """Build the plan-sampling prompt for ``task`` (its init is s_i, its goal the subgoal).
 
     ``feedback`` lines (e.g. actions that were inapplicable in an earlier round) are added
-    after the task so that a re-sampling round can tell the model what went wrong.
+    after the task so that a re-sampling round can tell the model what went wrong. A prompt
+    with ``$open`` (``plan_policy_v2``) states the open goal (``$open``, the subgoal literals
+    false in the state) apart from the kept ones (``$kept``, true and to be kept), and lists
+    the state in canonical order (``canonical_key``); older prompts render as they always did.
     """
     text = prompt_text(version)
     shots = []
@@ -162,11 +205,16 @@ def plan_prompt(
     # A compact prompt (a tuned policy's, e.g. plan_policy_v1) names the domain instead of
     # describing it: the policy learned the domain's actions in training.
     compact = "$examples" not in text
+    # An open-goal prompt (plan_policy_v2) splits the goal and lists the state canonically.
+    split = "$open" in text
+    opened, kept = open_goal(task.init, task.goal) if split else ((), ())
     body = Template(text).substitute(
         domain=task.domain.name if compact else domain_summary(task),
         examples="\n".join(shots) if shots else "(none)\n",
-        state=_facts(task.init),
+        state=_canonical_facts(task.init) if split else _facts(task.init),
         goal=_goal(task.goal),
+        open=_goal(opened) or "(none)",
+        kept=_goal(kept) or "(none)",
         feedback=notes,
     )
     return (ChatMessage("user", body),)

@@ -1,7 +1,8 @@
 """Write an adapter folder from a training run, in the format ``nsplan.llm.adapter`` reads.
 
 An adapter folder holds ``adapter.gguf`` (the GGUF LoRA file llama.cpp loads) and
-``manifest.json``: the adapter's SHA-256, the plan prompt it was trained on, the base model
+``manifest.json``: the adapter's SHA-256, the plan prompt it was trained on (the training
+configuration's ``prompt``; v1 when it names none), the base model
 it was trained for, the training configuration and the command that made it. Reading one
 (the shipped adapter, the manifest check) belongs to the language-model layer, which loads
 adapters at run time; this module only writes them, at training time.
@@ -50,7 +51,7 @@ def write_adapter(
     manifest: dict[str, Any] = {
         "name": out.resolve().name,
         "sha256": file_sha256(target),
-        "prompt": POLICY_PROMPT,
+        "prompt": config.get("prompt", POLICY_PROMPT),
         "base_model": find_embedded_model().name,
         "train": config,
         "result": result,

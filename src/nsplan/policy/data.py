@@ -45,6 +45,14 @@ from nsplan.model import Plan, Task, content_hash, problem_hash, validate
 from nsplan.planners import Budget, Planner, PlanResult, make_planner
 from nsplan.planners.search import BreadthFirstSearch
 from nsplan.policy.example_file import TrainingExample, read_examples, write_examples
+from nsplan.policy.plan_data import (
+    SUFFIX_STRIDE,
+    V1_DATA,
+    PlanData,
+    make_decomposer,
+    suffixes,
+    unique_plans,
+)
 
 __all__ = [
     "POLICY_PROMPT",
@@ -52,6 +60,7 @@ __all__ = [
     "TASKS",
     "TRAIN_SEED_BASE",
     "HoldsContent",
+    "PlanData",
     "ProblemExamples",
     "Skipped",
     "TrainingExample",
@@ -157,17 +166,18 @@ def _checked(task: Task, plan: Plan, what: str) -> str:
     return plan_text(plan)
 
 
-def subproblems(task: Task, budget: Budget) -> list[tuple[Task, Plan]]:
+def subproblems(task: Task, budget: Budget, subgoals: str = "agenda") -> list[tuple[Task, Plan]]:
     """Return the sub-problems the pipeline hands its subgoal planner, each with a shortest plan.
 
-    The goal-agenda decomposer splits the goal; each sub-task starts in the state the
-    sub-plans before it reached (``NeuroSymbolicPlanner`` with a recording subgoal planner).
+    The decomposer of ``subgoals`` (``nsplan.policy.plan_data``; the goal agenda by default)
+    splits the goal; each sub-task starts in the state the sub-plans before it reached
+    (``NeuroSymbolicPlanner`` with a recording subgoal planner).
     """
-    from nsplan.decomposition.agenda import AgendaDecomposer
     from nsplan.pipeline.planner import NeuroSymbolicPlanner
 
     recorder = _Recorder()
-    NeuroSymbolicPlanner(AgendaDecomposer(), recorder, eliminate=False).solve(task, budget)
+    decomposer = make_decomposer(subgoals)
+    NeuroSymbolicPlanner(decomposer, recorder, eliminate=False).solve(task, budget)
     return recorder.solved
 
 
@@ -188,11 +198,15 @@ def problem_examples(
     *,
     heldout: HoldsContent | None,
     time_s: float = SUBPROBLEM_TIME_S,
+    plan_data: PlanData = V1_DATA,
 ) -> ProblemExamples:
     """Make the training examples of one generated problem, leaving out what is held out.
 
     ``heldout`` is required so that no caller makes training data without saying what it
     keeps out; ``None`` keeps nothing out (for looking at examples, not for training).
+    ``plan_data`` is the plan examples' recipe (prompt, sub-problems, suffixes); with
+    suffixes, each suffix is checked against ``heldout`` by its own content hash, and its
+    part is ``sub_part * SUFFIX_STRIDE + k`` (k steps in; the whole problem's ``-1 - k``).
     """
     from nsplan.decomposition.agenda import AgendaDecomposer
     from nsplan.decomposition.examples import decomposition_example
@@ -222,18 +236,10 @@ def problem_examples(
 
     budget = Budget(time_s=time_s)
     if "plan" in tasks:
-        for part, (sub, plan) in enumerate(subproblems(task, budget)):
-            sub_digest = content_hash(sub.domain_name, sub.init, sub.goal)
-            if heldout is not None and heldout.holds_content(sub_digest):
-                skipped_subs += 1  # parts keep their numbers: a gap shows what was left out
-                continue
-            target = _checked(sub, plan, f"{problem.name} sub-problem {part}")
-            out.append(example("plan", part, _plan_messages(sub), target, sub_digest))
-        if n <= _WHOLE_MAX_N:
-            whole = _shortest(task, BreadthFirstSearch(max_states=_BFS_STATES), budget)
-            if whole.status.solved and whole.plan is not None:
-                target = _checked(task, whole.plan, f"{problem.name} whole problem")
-                out.append(example("plan", -1, _plan_messages(task), target, digest))
+        plans, skipped_subs = _plan_examples(
+            problem.name, task, n, digest, budget, heldout, plan_data
+        )
+        out.extend(example("plan", *row) for row in plans)
     if "decompose" in tasks:
         dec = AgendaDecomposer().decompose(task, task.init, task.goal, budget)
         if len(dec.subgoals) > 1:
@@ -253,8 +259,42 @@ def problem_examples(
     return ProblemExamples(digest, tuple(out), Skipped(subproblems=skipped_subs))
 
 
-def _plan_messages(task: Task) -> tuple[ChatMessage, ...]:
-    return plan_prompt(task, (), version=POLICY_PROMPT)
+def _plan_examples(
+    name: str,
+    task: Task,
+    n: int,
+    digest: str,
+    budget: Budget,
+    heldout: HoldsContent | None,
+    plan_data: PlanData,
+) -> tuple[list[tuple[int, tuple[ChatMessage, ...], str, str]], int]:
+    """Return one problem's plan examples as (part, messages, target, content), and skips."""
+    solved = list(enumerate(subproblems(task, budget, plan_data.subgoals)))
+    if n <= _WHOLE_MAX_N:
+        whole = _shortest(task, BreadthFirstSearch(max_states=_BFS_STATES), budget)
+        if whole.status.solved and whole.plan is not None:
+            solved.append((-1, (task, whole.plan)))
+    rows: list[tuple[int, tuple[ChatMessage, ...], str, str]] = []
+    skipped = 0
+    for part, (sub, plan) in solved:
+        tails = suffixes(sub, plan) if plan_data.suffixes else [(0, sub, plan)]
+        for k, tail, rest in tails:
+            whole_problem = part < 0 and k == 0
+            tail_digest = (
+                digest if whole_problem else content_hash(tail.domain_name, tail.init, tail.goal)
+            )
+            if heldout is not None and heldout.holds_content(tail_digest):
+                skipped += 1  # parts keep their numbers: a gap shows what was left out
+                continue
+            what = "whole problem" if part < 0 else f"sub-problem {part}"
+            target = _checked(tail, rest, f"{name} {what} suffix {k}")
+            number = (part - k if part < 0 else part * SUFFIX_STRIDE + k) if k else part
+            rows.append((number, _plan_messages(tail, plan_data.prompt), target, tail_digest))
+    return rows, skipped
+
+
+def _plan_messages(task: Task, prompt: str = POLICY_PROMPT) -> tuple[ChatMessage, ...]:
+    return plan_prompt(task, (), version=prompt)
 
 
 def _parsed_domain(name: str) -> Any:
@@ -301,30 +341,51 @@ def training_items(
     return items
 
 
-def _examples_of(item: Item, heldout: HoldsContent | None) -> ProblemExamples:
+def _examples_of(
+    item: Item, heldout: HoldsContent | None, plan_data: PlanData = V1_DATA
+) -> ProblemExamples:
     name, n, seed, index, tasks = item
-    return problem_examples(name, n, seed, index, tasks, heldout=heldout)
+    return problem_examples(name, n, seed, index, tasks, heldout=heldout, plan_data=plan_data)
 
 
 def generate_problem_examples(
-    items: Sequence[Item], heldout: HoldsContent | None, jobs: int = 1
+    items: Sequence[Item],
+    heldout: HoldsContent | None,
+    jobs: int = 1,
+    plan_data: PlanData = V1_DATA,
 ) -> Iterator[ProblemExamples]:
-    """Yield each item's examples and skips, in item order, made by ``jobs`` processes."""
+    """Yield each item's examples and skips, in item order, made by ``jobs`` processes.
+
+    Plan examples whose content an earlier one had are dropped when the recipe dedupes
+    (``PlanData.dedupe``: every recipe but v1's).
+    """
+    made = _generate(items, heldout, jobs, plan_data)
+    if plan_data.dedupe:
+        made = (item for item, _ in unique_plans(made))
+    yield from made
+
+
+def _generate(
+    items: Sequence[Item], heldout: HoldsContent | None, jobs: int, plan_data: PlanData
+) -> Iterator[ProblemExamples]:
     if jobs <= 1:
         for item in items:
-            yield _examples_of(item, heldout)
+            yield _examples_of(item, heldout, plan_data)
         return
     import functools
     import multiprocessing
 
-    work = functools.partial(_examples_of, heldout=heldout)
+    work = functools.partial(_examples_of, heldout=heldout, plan_data=plan_data)
     with multiprocessing.get_context("spawn").Pool(jobs) as pool:
         yield from pool.imap(work, items, chunksize=1)
 
 
 def generate_examples(
-    items: Sequence[Item], heldout: HoldsContent | None, jobs: int = 1
+    items: Sequence[Item],
+    heldout: HoldsContent | None,
+    jobs: int = 1,
+    plan_data: PlanData = V1_DATA,
 ) -> Iterator[TrainingExample]:
     """Yield the examples of ``items`` in item order (``generate_problem_examples``)."""
-    for made in generate_problem_examples(items, heldout, jobs):
+    for made in generate_problem_examples(items, heldout, jobs, plan_data):
         yield from made.examples

@@ -28,6 +28,7 @@ from typing import Any
 
 from nsplan.errors import ConfigError
 from nsplan.policy.example_file import TrainingExample, read_examples
+from nsplan.policy.plan_data import PROMPTS
 
 __all__ = ["TOKENS_PER_HOUR", "TrainConfig", "TrainResult", "load_base_model", "train"]
 
@@ -58,8 +59,12 @@ class TrainConfig:
     )
     threads: int = 2
     checkpoint_s: float = 600.0
+    #: The plan prompt the examples were made in (the manifest's ``prompt``).
+    prompt: str = "plan_policy_v1"
 
     def __post_init__(self) -> None:
+        if self.prompt not in PROMPTS:
+            raise ConfigError(f"unknown plan prompt {self.prompt!r}; known: {', '.join(PROMPTS)}")
         if self.tokens < 1:
             raise ConfigError(f"the token budget must be positive, got {self.tokens}")
         if self.threads < 1:
@@ -282,6 +287,8 @@ def _comparable(cfg: TrainConfig) -> dict[str, Any]:
     data = cfg.to_record()
     for volatile in ("out", "threads", "checkpoint_s", "tokens", "examples"):
         data.pop(volatile)
+    if data["prompt"] == "plan_policy_v1":  # checkpoints made before the field resume
+        data.pop("prompt")
     return data
 
 

@@ -1,0 +1,190 @@
+"""The second policy's data: the open-goal prompt, short sub-problems, every suffix, held out."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nsplan.errors import ConfigError
+from nsplan.mcts.sampling import PlanExample, canonical_key, open_goal, plan_prompt
+from nsplan.model import Literal, Plan, PlanStep, atom_str, content_hash, validate
+from nsplan.planners import Budget
+from nsplan.policy.data import (
+    TRAIN_SEED_BASE,
+    Skipped,
+    generate_problem_examples,
+    load_generated,
+    problem_examples,
+    subproblems,
+    training_items,
+)
+from nsplan.policy.heldout import HeldOut, evaluation_heldout
+from nsplan.policy.plan_data import PlanData, prompt_matches, suffixes, unique_plans
+
+V2 = "plan_policy_v2"
+V2_DATA = PlanData(V2, "landmarks", suffixes=True)
+DOMAINS = [("blocksworld-new", 4), ("gripper-new", 4), ("barman-new", 3)]
+_FIXTURE = Path(__file__).parent / "data" / "plan_prompts_v1.json"
+
+
+def _line(text: str, head: str) -> str:
+    (line,) = [row for row in text.splitlines() if row.startswith(head)]
+    return line.removeprefix(head)
+
+
+def _render_before_v2() -> dict[str, str]:
+    """Render what tests/policy/data/plan_prompts_v1.json holds, captured before v2 existed."""
+    out = {}
+    for domain, n in [("blocksworld-new", 3), ("gripper-new", 3), ("barman-new", 2)]:
+        task = load_generated(domain, n, 1000, 0)
+        out[f"{domain}-v1"] = plan_prompt(task, (), version="plan_policy_v1")[0].content
+        out[f"{domain}-v1-fb"] = plan_prompt(
+            task, (), feedback=("(x a)",), version="plan_policy_v1"
+        )[0].content
+        shot = PlanExample(task.init, tuple(task.goal), Plan((PlanStep("foo", ("a",)),)))
+        out[f"{domain}-base"] = plan_prompt(task, (shot,))[0].content
+    return out
+
+
+def test_v1_and_the_base_prompt_render_as_before_v2() -> None:
+    """The shipped adapter keeps being served the exact text it was trained on."""
+    assert _render_before_v2() == json.loads(_FIXTURE.read_text())
+
+
+def _partly_reached(domain: str, n: int) -> tuple[object, tuple[Literal, ...], tuple[Literal, ...]]:
+    """Return a sub-problem where some goal literals hold and some do not, with both lists."""
+    task = load_generated(domain, n, TRAIN_SEED_BASE, 0)
+    for sub, plan in subproblems(task, Budget(time_s=30)):
+        for _, tail, _ in suffixes(sub, plan):
+            false = tuple(lit for lit in tail.goal if not lit.holds(tail.init))
+            true = tuple(lit for lit in tail.goal if lit.holds(tail.init))
+            if false and true:
+                return tail, false, true
+    raise AssertionError(f"{domain} n={n}: no sub-problem with literals both reached and open")
+
+
+@pytest.mark.parametrize(("domain", "n"), DOMAINS)
+def test_the_open_goal_lists_exactly_the_false_subgoal_literals(domain: str, n: int) -> None:
+    """Reach: the false literals; Keep: the true ones; both and the state in canonical order."""
+    tail, false, true = _partly_reached(domain, n)
+    text = plan_prompt(tail, (), version=V2)[0].content  # type: ignore[arg-type]
+    ordered = sorted(tail.goal, key=lambda lit: canonical_key(lit.atom))  # type: ignore[attr-defined]
+    reach, keep = _line(text, "Reach: "), _line(text, "Keep: ")
+    assert reach == " ".join(str(lit) for lit in ordered if lit in false)
+    assert keep == " ".join(str(lit) for lit in ordered if lit in true)
+    assert set(reach.split(") (")) and "Goal:" not in text
+    state = tail.init  # type: ignore[attr-defined]
+    assert _line(text, "State: ") == " ".join(atom_str(a) for a in sorted(state, key=canonical_key))
+    # The order is the atoms', not the goal's or the set's: a shuffled goal renders the same.
+    shuffled = tail.with_problem(goal=tuple(reversed(tail.goal)))  # type: ignore[attr-defined]
+    assert plan_prompt(shuffled, (), version=V2)[0].content == text
+    assert prompt_matches(V2, text) and not prompt_matches("plan_policy_v1", text)
+
+
+def test_canonical_order_counts_numbers_as_numbers() -> None:
+    atoms = [("on", ("b10", "b2")), ("on", ("b2", "b10")), ("clear", ("b9",)), ("on", ("b2", "b9"))]
+    ordered = sorted(atoms, key=canonical_key)
+    assert ordered == [
+        ("clear", ("b9",)),
+        ("on", ("b2", "b9")),
+        ("on", ("b2", "b10")),
+        ("on", ("b10", "b2")),
+    ]
+    goal = (Literal(("on", ("b2", "b9"))), Literal(("clear", ("b9",))))
+    assert open_goal(frozenset({("clear", ("b9",))}), goal) == (goal[:1], goal[1:])
+
+
+@pytest.mark.parametrize(("domain", "n"), DOMAINS)
+def test_every_suffix_target_is_valid_from_its_state_and_reaches_the_subgoal(
+    domain: str, n: int
+) -> None:
+    task = load_generated(domain, n, TRAIN_SEED_BASE, 1)
+    subs = subproblems(task, Budget(time_s=30), "landmarks")
+    assert subs
+    for sub, plan in subs:
+        tails = suffixes(sub, plan)
+        assert [k for k, _, _ in tails] == list(range(len(plan.steps)))
+        for k, tail, rest in tails:
+            assert tail.goal == sub.goal and rest.steps == plan.steps[k:]
+            report = validate(tail, rest)
+            assert report.valid, report.describe()
+            # A suffix of a shortest plan is a shortest plan: no shorter one from this state.
+            assert not any(validate(tail, Plan(rest.steps[j:])).valid for j in range(1, len(rest)))
+    made = problem_examples(
+        domain, n, TRAIN_SEED_BASE, 1, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    plan_count = sum(len(p.steps) for _, p in subs)
+    assert len(made.examples) >= plan_count  # n <= 3 adds the whole problem's suffixes
+    hashes = {
+        content_hash(t.domain_name, t.init, t.goal) for s, p in subs for _, t, _ in suffixes(s, p)
+    }
+    assert hashes <= {ex.content for ex in made.examples}
+    assert all(prompt_matches(V2, ex.messages[0].content) for ex in made.examples)
+
+
+def test_v2_training_never_includes_an_evaluation_problem_or_sub_problem() -> None:
+    """The v1 test, for v2's recipe: every suffix is checked by its own hash."""
+    heldout = evaluation_heldout(sub_sizes=[2], sub_domains=["blocksworld-new", "gripper-new"])
+    items = training_items({"blocksworld-new": 3, "gripper-new": 3}, [2], 0)
+    made = list(generate_problem_examples(items, heldout, plan_data=V2_DATA))
+    skipped = sum((m.skipped for m in made), Skipped())
+    examples = [ex for m in made for ex in m.examples]
+    assert skipped.problems >= 3 and examples
+    trained = {ex.content for ex in examples}
+    assert not trained & (heldout.problems | heldout.subproblems)
+    assert len(trained) == len(examples)  # deduplicated by content
+    # A suffix (k > 0) that is held out drops that example alone, and is counted.
+    free = problem_examples(
+        "gripper-new", 3, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    inner = next(ex for ex in free.examples if ex.part % 1000 > 0)
+    guard = HeldOut(frozenset(), frozenset({inner.content}), (3,))
+    kept = problem_examples(
+        "gripper-new", 3, TRAIN_SEED_BASE, 0, ("plan",), heldout=guard, plan_data=V2_DATA
+    )
+    assert inner.content not in {ex.content for ex in kept.examples}
+    assert kept.skipped.subproblems >= 1
+    assert len(kept.examples) == len(free.examples) - kept.skipped.subproblems
+
+
+def test_plan_examples_are_deduplicated_by_content_across_problems() -> None:
+    made = problem_examples(
+        "gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    (first, dropped_first), (second, dropped) = list(unique_plans([made, made]))
+    assert dropped_first == 0 and first.examples == made.examples
+    assert second.examples == () and dropped == len(made.examples)
+
+
+def test_the_recipe_is_checked() -> None:
+    with pytest.raises(ConfigError, match="unknown plan prompt"):
+        PlanData("plan_policy_v9")
+    with pytest.raises(ConfigError, match="unknown subgoal mode"):
+        PlanData(V2, "clever")
+    assert not PlanData().dedupe and V2_DATA.dedupe
+
+
+def test_policy_data_writes_v2_examples_and_train_refuses_another_prompt(tmp_path: Path) -> None:
+    out = tmp_path / "v2.jsonl"
+    base = [sys.executable, "-m", "nsplan", "policy"]
+    data = ["--domains", "gripper-new", "--problems", "1", "--sizes", "3", "--secondary", "0"]
+    done = subprocess.run(
+        [*base, "data", "--out", str(out), "--prompt", V2, *data], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout)
+    assert record["plan_data"] == {"prompt": V2, "subgoals": "landmarks", "suffixes": True}
+    lines = [json.loads(line) for line in out.read_text().splitlines()]
+    assert record["examples"] == len(lines) > 1
+    assert all(prompt_matches(V2, ex["messages"][0]["content"]) for ex in lines)
+    refused = subprocess.run(
+        [*base, "train", "--out", str(tmp_path / "run"), "--examples", str(out), "--tokens", "9"],
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2 and "not written in --prompt plan_policy_v1" in refused.stderr
+    assert not (tmp_path / "run").exists()
