@@ -20,6 +20,10 @@ when a method builds it with a symbolic fallback, or with a symbolic planner aft
 chain): the rest is the fallback's reserve, so a model that is slow under load cannot leave the
 fallback without time. ``details["budget"]`` records the split.
 
+``constrain="applicable"`` (beyond the paper, ``nsplan.mcts.stepwise``) samples each plan
+line by line, every line under a grammar of the actions applicable in the state reached, one
+short model call per line; ``stats["step_calls"]`` and ``details["stepwise"]`` count them.
+
 Defaults are the paper's: temperature 0.0 (it ran GPT-4o at 0.0), one round of ``ns``
 samples, no fallback. With a deterministic backend all ``ns`` samples are then identical and
 the tree is a single path (the embedded backend draws one greedy sample and reuses it for
