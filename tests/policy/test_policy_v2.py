@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -188,3 +189,65 @@ def test_policy_data_writes_v2_examples_and_train_refuses_another_prompt(tmp_pat
     )
     assert refused.returncode == 2 and "not written in --prompt plan_policy_v1" in refused.stderr
     assert not (tmp_path / "run").exists()
+
+
+class _V2Identity:
+    """A scripted model that says its adapter learned ``plan_policy_v2`` (as a manifest does)."""
+
+    def __init__(self, inner: object) -> None:
+        self._inner = inner
+
+    @property
+    def identity(self) -> object:
+        from nsplan.llm import ModelIdentity
+
+        return ModelIdentity("scripted", "scripted", plan_prompt=V2)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._inner, name)
+
+
+def test_the_mcts_planner_sends_v2_to_a_model_trained_on_it() -> None:
+    from mcts.mcts_support import ScriptedModel
+    from nsplan.mcts import MCTSPlanner
+
+    tail, false, _ = _partly_reached("gripper-new", 4)
+    scripted = ScriptedModel([["(move robot1 room1 room2)"]])
+    planner = MCTSPlanner(_V2Identity(scripted), examples=(), fallback=None, ns=1)  # type: ignore[arg-type]
+    result = planner.solve(tail, Budget(time_s=30))  # type: ignore[arg-type]
+    assert result.details["prompt"] == V2
+    sent = scripted.requests[0].messages[0].content
+    assert _line(sent, "Reach: ") == " ".join(
+        str(lit) for lit in sorted(false, key=lambda lit: canonical_key(lit.atom))
+    )
+
+
+_TRAINING = all(importlib.util.find_spec(m) for m in ("torch", "peft", "transformers", "xllamacpp"))
+
+
+@pytest.mark.slow
+@pytest.mark.embedded
+@pytest.mark.skipif(not _TRAINING, reason="needs torch, peft, transformers, xllamacpp")
+def test_a_tiny_v2_run_exports_an_adapter_that_is_served_v2(tmp_path: Path) -> None:
+    """`policy train --prompt plan_policy_v2` end to end: the manifest and the model say v2."""
+    from nsplan.llm import load_adapter, make_model
+    from nsplan.policy.example_file import write_examples
+
+    made = problem_examples(
+        "gripper-new", 3, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    examples = tmp_path / "v2.jsonl"
+    write_examples(examples, made.examples[:6])
+    run = tmp_path / "run"
+    argv = ["train", "--out", str(run), "--examples", str(examples), "--prompt", V2]
+    argv += ["--tokens", "300", "--rank", "2", "--alpha", "4", "--threads", "1"]
+    done = subprocess.run(
+        [sys.executable, "-m", "nsplan", "policy", *argv], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["prompt"] == V2 and manifest["train"]["prompt"] == V2
+    assert load_adapter(run).prompt == V2
+    model = make_model(f"embedded?adapter={run}&threads=1")
+    assert model.identity.plan_prompt == V2
+    assert make_model("embedded?threads=1").identity.plan_prompt == "plan_policy_v1"
