@@ -43,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         epilog=(
             "examples:\n"
             "  nsplan policy data --out examples.jsonl --jobs 2\n"
+            "  nsplan policy data --out v2.jsonl --prompt plan_policy_v2  # landmarks, suffixes\n"
             "  nsplan policy train --out runs/policy --hours 1 --threads 2\n"
             "  nsplan policy export runs/policy"
         ),
