@@ -235,3 +235,25 @@ def test_the_embedded_model_samples_only_applicable_actions() -> None:
     assert record["step_calls"] >= 2 and result.details["constrain"] == "applicable"
     # The prompt cache: a step that continues a prefix reads only its newest line.
     assert record["later_call_mean_s"] < record["first_call_mean_s"]
+
+
+@pytest.mark.parametrize("method", ["mcts-nodecomp", "mcts:decomposer=agenda"])
+def test_the_methods_pass_constrain_applicable_to_the_planner(method: str) -> None:
+    """Through the method registry every model call of the planner is a step call."""
+    from nsplan.pipeline.methods import make_method
+
+    task, witness = generated("gripper-new", 2)
+    lines = [str(s) for s in witness.steps]
+
+    def follow(offered: list[str], prefix: list[str], rng: random.Random) -> str | None:
+        return next((w for w in lines if w in offered), offered[0])
+
+    model = GrammarModel(follow)
+    sep = "," if ":" in method else ":"
+    planner = make_method(f"{method}{sep}constrain=applicable,ns=2", model=model)
+    planner.solve(task, Budget(time_s=120))
+    plans = [r for r in model.requests if r.grammar and r.grammar.startswith("root ::= ")]
+    assert plans and all(
+        r.grammar.startswith(('root ::= "(" (', 'root ::= ("\\n" "(" ('))  # type: ignore[union-attr]
+        for r in plans
+    )
