@@ -127,7 +127,8 @@ def _ipc(args: argparse.Namespace) -> None:
     folder = Path(args.ipc)
     domain_text = (folder / "domain.pddl").read_text()
     files, tasks = [], []
-    for f in sorted(folder.glob(args.ipc_glob), key=_natural):
+    found = {f for pattern in args.ipc_glob.split(",") for f in folder.glob(pattern)}
+    for f in sorted(found, key=_natural):
         try:
             tasks.append(parse_task(domain_text, f.read_text()))
             files.append(f)
@@ -171,7 +172,11 @@ def main() -> None:
     ap.add_argument("--fdss-max-n", type=int, default=6, help="largest n fdss-1 runs on")
     ap.add_argument("--reference-time", type=float, default=300.0, help="0: no reference run")
     ap.add_argument("--ipc", help="a folder of IPC problems: compare with lama-first on them")
-    ap.add_argument("--ipc-glob", default="prob*.pddl", help="the problem files of --ipc")
+    ap.add_argument(
+        "--ipc-glob",
+        default="prob*.pddl",
+        help="the problem files of --ipc (comma-separated globs)",
+    )
     args = ap.parse_args()
     if args.ipc:
         _ipc(args)
