@@ -77,7 +77,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     g.add_argument("--ns", type=int)
     g.add_argument("--mcts-iterations", type=int)
     g.add_argument("--temperature", type=float)
-    g.add_argument("--constrain", choices=("grammar", "none"))
+    g.add_argument(
+        "--constrain",
+        choices=("grammar", "grammar-first", "applicable", "none"),
+        help="decoding constraint: the plan grammar (default), applicable actions line by line "
+        "(one model call per step), or none (the paper's free sampling)",
+    )
     g.add_argument("--resample-rounds", type=int)
     g.add_argument("--fallback", choices=("symbolic", "none"))
     g.add_argument("--tree-dir", metavar="DIR")
