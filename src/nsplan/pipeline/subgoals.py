@@ -243,10 +243,8 @@ class SubgoalLoop:
         if reached is not None:
             return reached
         if status is Status.UNSOLVABLE and state == run.task.init:
-            # Part of the goal (or all of it) unreachable from the initial state: no plan
-            # of the task exists, and the result may say so, not just "not found".
-            if set(subgoal) <= set(run.task.goal):
-                run.proven_unsolvable = True
+            # Part of the goal unreachable from the initial state: the task has no plan.
+            run.proven_unsolvable |= set(subgoal) <= set(run.task.goal)
         if status in _SPLITTABLE and depth < self.max_depth:
             split, reached = self._resplit(run, state, subgoal, depth, rec)
             if split:
