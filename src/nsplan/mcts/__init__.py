@@ -9,10 +9,11 @@
     result.by_model, result.fallback, result.usage
 
 The parts are separate so each can be tested and timed alone: ``examples`` (in-context
-sub-problems), ``sampling`` (prompt, plans and action weights), ``tree`` (the
-precondition-checked state tree), ``search`` (MCTS on the fixed tree), ``render``
-(DOT/SVG/PNG pictures), ``rounds`` (the sample-build-search rounds) and ``planner`` (the
-Planner).
+sub-problems), ``sampling`` (prompt, plans and action weights), ``stepwise`` (sampling one
+line at a time among the applicable actions: ``constrain="applicable"``, beyond the paper),
+``tree`` (the precondition-checked state tree), ``search`` (MCTS on the fixed tree),
+``render`` (DOT/SVG/PNG pictures), ``rounds`` (the sample-build-search rounds) and
+``planner`` (the Planner).
 """
 
 from nsplan.mcts.examples import planning_examples
