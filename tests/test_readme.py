@@ -6,7 +6,8 @@ replaced (in the commands and in their shown output) by a fresh folder shared by
 examples. A trailing ``# exit N`` says which exit code the example is meant to have
 (default 0). Lines that follow the command, up to the next
 command, are its shown output: each non-empty shown line that does not end with ``...``
-must appear in the real output (timings and other variable figures are elided with ``...``).
+must appear in the real output; a line ending with ``...`` elides what varies (timings and
+other variable figures), and the part before it must appear.
 """
 
 from __future__ import annotations
@@ -75,6 +76,8 @@ def test_readme_example_runs(
     text = out.getvalue() + err.getvalue()
     assert got == code, f"{command!r} exited {got}:\n{text}"
     for line in shown:
-        if line.strip() and not line.rstrip().endswith("..."):
-            shown_line = line.strip().replace("/tmp/nsplan-demo", str(demo_dir))
+        # A line ending in "..." elides what varies (timings): the part before it must appear.
+        shown_line = line.strip().removesuffix("...").strip()
+        if shown_line:
+            shown_line = shown_line.replace("/tmp/nsplan-demo", str(demo_dir))
             assert shown_line in text, f"README shows {line!r}; got:\n{text}"
