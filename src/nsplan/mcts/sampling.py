@@ -46,6 +46,7 @@ from nsplan.model.schema import ActionSchema, AtomTemplate
 from nsplan.prompts import prompt_text
 
 __all__ = [
+    "ACTION_GROUP",
     "PROMPT_VERSION",
     "PlanExample",
     "SampledPlan",
@@ -61,8 +62,9 @@ __all__ = [
 #: The prompt file under ``nsplan/prompts/`` used for plan sampling.
 PROMPT_VERSION = "plan_v1"
 
-# One "(name arg ...)" group anywhere on the line; names are PDDL identifiers.
-_GROUP = re.compile(r"\(\s*([A-Za-z][\w-]*)((?:\s+[^()\s]+)*)\s*\)")
+#: One "(name arg ...)" group anywhere in a text; names are PDDL identifiers. Step-wise
+#: sampling (``nsplan.mcts.stepwise``) reads its lines with the same pattern.
+ACTION_GROUP = re.compile(r"\(\s*([A-Za-z][\w-]*)((?:\s+[^()\s]+)*)\s*\)")
 _PREFIX = re.compile(r"^\s*(?:(?:step\s*)?\d+\s*[.:)\-]\s*|[-*\u2022]\s+)", re.IGNORECASE)
 _IGNORED = ("```", ";", "#")
 
@@ -237,7 +239,7 @@ def _parse_line(raw: str, schemas: frozenset[str]) -> tuple[str, PlanStep | None
         return None
     if line.count("(") != line.count(")"):  # nested, unclosed or cut off: not one action
         return line, None
-    match = _GROUP.search(line)
+    match = ACTION_GROUP.search(line)
     if match is not None:
         step = PlanStep(match.group(1).lower(), tuple(match.group(2).lower().split()))
         return match.group(0), step

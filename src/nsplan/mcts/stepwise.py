@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import re
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -47,14 +46,13 @@ from nsplan.llm import (
     LLMRequest,
     span_logprob,
 )
-from nsplan.mcts.sampling import SampledPlan, SampledStep
+from nsplan.mcts.sampling import ACTION_GROUP, SampledPlan, SampledStep
 from nsplan.model import GroundAction, PlanStep, State, Task
 
 __all__ = ["END_REASONS", "StepTally", "sample_stepwise"]
 
 #: Why a step-wise sample ended (the keys of ``StepTally.ends``).
 END_REASONS = ("goal", "end-marker", "dead-end", "step-cap", "token-cap", "deadline", "off-grammar")
-_GROUP = re.compile(r"\(\s*([A-Za-z][\w-]*)((?:\s+[^()\s]+)*)\s*\)")
 
 
 @dataclass(slots=True)
@@ -162,7 +160,7 @@ def _ask(
     if not sample.has_logprobs or Fallback.NO_LOGPROBS in sample.fallbacks:
         tally.logprobs = False
     start = len(prefix) if prefix and sample.text.startswith(prefix) else 0
-    match = _GROUP.search(sample.text, start)
+    match = ACTION_GROUP.search(sample.text, start)
     used = completion.usage.completion_tokens
     if match is None:
         return _Step(None, 0.0, sample.finish_reason, used)
