@@ -21,9 +21,12 @@ import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nsplan.errors import ConfigError, NsplanError
+
+if TYPE_CHECKING:
+    from nsplan.model import Domain
 
 __all__ = ["ProblemSuite", "SuiteProblem", "parse_suite"]
 
@@ -159,7 +162,7 @@ def _read(path: Path) -> str:
         raise ConfigError(f"--suite: cannot read {path}: {exc}") from exc
 
 
-def _problem(domain: Any, index: int, path: Path) -> SuiteProblem:
+def _problem(domain: Domain, index: int, path: Path) -> SuiteProblem:
     from nsplan.model import problem_hash
     from nsplan.pddl import parse_problem
 
