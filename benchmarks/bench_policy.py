@@ -48,9 +48,12 @@ CONFIGS = {
     "base-grammar": ("embedded?adapter=none", "grammar"),
     "tuned": ("embedded", "grammar"),
     "tuned-none": ("embedded", "none"),
+    "v1": ("embedded?adapter=smollm2-plan-v1", "grammar"),
+    "v2": ("embedded?adapter=smollm2-plan-v2", "grammar"),
 }
 METHODS = {
     "agenda": "mcts:decomposer=agenda,fallback=none",
+    "landmarks": "mcts:decomposer=landmarks,fallback=none",
     "llm": "mcts:decomposer=llm,fallback=none",
     "nodecomp": "mcts-nodecomp:fallback=none",
     "cot": "cot",
@@ -84,7 +87,8 @@ def _selected(args: argparse.Namespace, domain: str, n: int) -> list[tuple[int, 
     """Pick this size's distinct held-out problems and record how many there were."""
     from nsplan.policy.heldout import distinct_heldout
 
-    picked = distinct_heldout(domain, n, args.problems, args.trained, scan=args.scan)
+    exclude = args.trained | args.trained_contents  # a problem can equal a trained sub-problem
+    picked = distinct_heldout(domain, n, args.problems, exclude, scan=args.scan)
     key = f"selection/{domain}/{n}/{args.problems}/{args.scan}"
     if key not in _done(args.out):
         record = {
@@ -109,10 +113,27 @@ def _selected(args: argparse.Namespace, domain: str, n: int) -> list[tuple[int, 
     return picked
 
 
-def _trained_subs(domain: str, n: int) -> frozenset[str]:
+def _trained_subs(args: argparse.Namespace, domain: str, n: int) -> frozenset[str]:
     from nsplan.policy.heldout import shipped_training_subproblem_hashes
 
-    return shipped_training_subproblem_hashes(domain, n)
+    return shipped_training_subproblem_hashes(domain, n) | args.trained_contents
+
+
+def _shipped_trained() -> tuple[frozenset[str], frozenset[str]]:
+    """Return what every shipped adapter trained on: problem hashes and (sub-)problem contents.
+
+    v1 by its recipe (its sub-problems per size, in ``_trained_subs``), the others by their
+    ``trained.json.gz``; one union, so every configuration runs on the same problems.
+    """
+    from nsplan.llm.adapter import shipped_adapter_dir, shipped_adapters
+    from nsplan.policy.heldout import adapter_training_hashes, shipped_training_hashes
+
+    problems, contents = shipped_training_hashes(), frozenset[str]()
+    for name in shipped_adapters():
+        trained = adapter_training_hashes(shipped_adapter_dir(name))
+        if trained is not None:
+            problems, contents = problems | trained[0], contents | trained[1]
+    return problems, contents
 
 
 def _model(config: str, threads: int) -> Any:
@@ -135,18 +156,19 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
     done = _done(args.out)
     for domain in args.domains:
         for n in args.sizes:
-            trained_subs = _trained_subs(domain, n)
+            trained_subs = _trained_subs(args, domain, n)
             seen: set[str] = set()
             for index, digest in _selected(args, domain, n):
                 task = load_generated(domain, n, 0, index)
                 subs = []  # the first --max-subs sub-problems not trained on, each once
-                for sub, witness in subproblems(task, Budget(time_s=60)):
+                for sub, witness in subproblems(task, Budget(time_s=60), args.subgoals):
                     sub_digest = content_hash(sub.domain_name, sub.init, sub.goal)
                     if sub_digest not in trained_subs and sub_digest not in seen:
                         seen.add(sub_digest)
                         subs.append((sub, witness, sub_digest))
                 for part, (sub, witness, sub_digest) in enumerate(subs[: args.max_subs]):
-                    key = f"sub/{config}/{domain}/{n}/{index}/{part}"
+                    mode = "" if args.subgoals == "agenda" else f"{args.subgoals}/"
+                    key = f"sub/{mode}{config}/{domain}/{n}/{index}/{part}"
                     if key in done:
                         continue
                     planner = MCTSPlanner(
@@ -172,6 +194,7 @@ def run_sub(args: argparse.Namespace, config: str) -> None:
                         "problem_hash": digest,
                         "sub_hash": sub_digest,
                         "part": part,
+                        "subgoals": args.subgoals,
                         "temperature": args.temperature,
                         "witness_length": len(witness),
                         "applicable_share": result.stats.get("applicable_share", 0.0),
@@ -248,6 +271,12 @@ def main(argv: list[str]) -> int:
     p.add_argument("--problems", type=int, default=1, help="held-out problems per size")
     p.add_argument("--scan", type=int, default=200, help="seed-0 indices to look through")
     p.add_argument("--max-subs", type=int, default=4, help="sub-problems per problem")
+    p.add_argument(
+        "--subgoals",
+        choices=("agenda", "landmarks", "literal"),
+        default="agenda",
+        help="sub level: the decomposer that hands out the sub-problems",
+    )
     p.add_argument("--ns", type=int, default=5)
     p.add_argument("--temperature", type=float, default=0.7, help="sub level: sampling")
     p.add_argument("--time-limit", type=float, default=300.0)
@@ -290,9 +319,7 @@ def main(argv: list[str]) -> int:
     args.sizes = parse_n_range(args.sizes, "--sizes")
     args.methods = args.methods.split(",")
     args.mcts_extra = f",{args.mcts}" if args.mcts else ""
-    from nsplan.policy.heldout import shipped_training_hashes
-
-    args.trained = shipped_training_hashes()
+    args.trained, args.trained_contents = _shipped_trained()
     for config in args.configs.split(","):
         (run_sub if args.level == "sub" else run_problem)(args, config)
     print(summary([args.out]))

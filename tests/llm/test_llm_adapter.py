@@ -117,3 +117,14 @@ def test_bad_adapters_are_named(tmp_path: Path) -> None:
     (copy / "manifest.json").write_text("{}", "utf-8")
     with pytest.raises(LLMConfigError, match="not a readable adapter manifest"):
         load_adapter(copy)
+
+
+def test_every_shipped_adapter_is_loaded_by_its_name() -> None:
+    from nsplan.llm.adapter import shipped_adapters
+
+    names = shipped_adapters()
+    assert "smollm2-plan-v1" in names
+    for name in names:
+        info = resolve_adapter(name)
+        assert info is not None and info.path.parent == shipped_adapter_dir(name)
+    assert resolve_adapter("default") == load_adapter(shipped_adapter_dir())

@@ -24,9 +24,11 @@ from unified_planning.shortcuts import get_environment  # noqa: E402
 get_environment().credits_stream = None
 
 
-def _up_verdict(domain_text: str, problem_text: str, plan: Plan) -> bool:
+def _up_verdict(domain_text: str, problem_text: str, plan: Plan, parsed: dict[str, object]) -> bool:
     reader = PDDLReader()
-    problem = reader.parse_problem_string(domain_text, problem_text)
+    if problem_text not in parsed:  # UP's reader is slow: parse each problem text once
+        parsed[problem_text] = reader.parse_problem_string(domain_text, problem_text)
+    problem = parsed[problem_text]
     up_plan = reader.parse_plan_string(problem, format_plan(plan))
     result = SequentialPlanValidator().validate(problem, up_plan)
     return bool(result.status == ValidationResultStatus.VALID)
@@ -39,11 +41,12 @@ def test_verdicts_agree_with_unified_planning(fixture_id: tuple[str, str]) -> No
     domain_text = fixture_paths(*fixture_id)[0].read_text()
     rng = random.Random(zlib.crc32("-".join(fixture_id).encode()))
     verdicts = []
+    parsed: dict[str, object] = {}
     for _ in range(8):
         for plan, goal in plan_variants(task, rng):
             judged = task if goal is None else task.with_problem(goal=goal)
             ours = validate(judged, plan).valid
-            theirs = _up_verdict(domain_text, judged.problem_pddl(), plan)
+            theirs = _up_verdict(domain_text, judged.problem_pddl(), plan, parsed)
             assert ours == theirs, f"disagree on {format_plan(plan)} goal={goal}"
             verdicts.append(ours)
     assert True in verdicts and False in verdicts  # both outcomes were exercised

@@ -47,7 +47,7 @@ def _examples(path: Path) -> Path:
 @pytest.mark.slow
 @pytest.mark.embedded
 @needs_training
-def test_a_tiny_run_trains_resumes_and_refuses_another_configuration(tmp_path: Path) -> None:
+def test_a_tiny_run_trains_and_resumes(tmp_path: Path) -> None:
     from nsplan.policy.train import TrainConfig, train
 
     cfg = TrainConfig(
@@ -65,5 +65,34 @@ def test_a_tiny_run_trains_resumes_and_refuses_another_configuration(tmp_path: P
     assert (first.checkpoint / "adapter_model.safetensors").is_file()
     longer = train(dataclasses.replace(cfg, tokens=first.tokens + 60))
     assert longer.resumed_from_step == first.steps and longer.steps > first.steps
+
+
+class _Loaded(Exception):
+    """Raised by a stand-in for the base model's load: training got past its checks."""
+
+
+@needs_training
+def test_a_checkpoint_of_another_configuration_is_refused_before_the_model_loads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import json
+
+    from nsplan.policy import train as train_module
+    from nsplan.policy.train import TrainConfig, _comparable, train
+
+    cfg = TrainConfig(
+        examples=_examples(tmp_path / "examples.jsonl"), out=tmp_path / "run", tokens=60
+    )
+    ckpt = cfg.out / "checkpoint"
+    ckpt.mkdir(parents=True)
+    state = {"config": _comparable(cfg), "step": 1, "tokens": 60, "loss": 1.0}
+    (ckpt / "state.json").write_text(json.dumps(state))
+
+    def load(*_: object, **__: object) -> None:
+        raise _Loaded
+
+    monkeypatch.setattr(train_module, "load_base_model", load)
     with pytest.raises(ConfigError, match="another configuration"):
         train(dataclasses.replace(cfg, rank=4))
+    with pytest.raises(_Loaded):  # the same configuration (a longer budget) goes on to load
+        train(dataclasses.replace(cfg, tokens=120))

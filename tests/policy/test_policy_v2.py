@@ -237,10 +237,10 @@ def test_a_tiny_v2_run_exports_an_adapter_that_is_served_v2(tmp_path: Path) -> N
         "gripper-new", 3, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
     )
     examples = tmp_path / "v2.jsonl"
-    write_examples(examples, made.examples[:6])
+    write_examples(examples, made.examples[:1])  # one step on one short example
     run = tmp_path / "run"
     argv = ["train", "--out", str(run), "--examples", str(examples), "--prompt", V2]
-    argv += ["--tokens", "300", "--rank", "2", "--alpha", "4", "--threads", "1"]
+    argv += ["--tokens", "1", "--rank", "2", "--alpha", "4", "--threads", "1"]
     done = subprocess.run(
         [sys.executable, "-m", "nsplan", "policy", *argv], capture_output=True, text=True
     )
@@ -251,3 +251,44 @@ def test_a_tiny_v2_run_exports_an_adapter_that_is_served_v2(tmp_path: Path) -> N
     model = make_model(f"embedded?adapter={run}&threads=1")
     assert model.identity.plan_prompt == V2
     assert make_model("embedded?threads=1").identity.plan_prompt == "plan_policy_v1"
+
+
+def test_an_examples_file_names_every_problem_and_suffix_it_trains_on(tmp_path: Path) -> None:
+    """The evaluation holds out what v2's file holds: whole problems by regeneration, suffixes
+    by their own hashes; a file other than the manifest's is refused."""
+    from nsplan.llm.adapter import file_sha256
+    from nsplan.model import problem_hash
+    from nsplan.policy.example_file import write_examples
+    from nsplan.policy.heldout import examples_training_hashes
+
+    made = problem_examples(
+        "gripper-new", 3, TRAIN_SEED_BASE, 1, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    path = tmp_path / "examples.jsonl"
+    write_examples(path, made.examples)
+    problems, contents = examples_training_hashes(path, file_sha256(path))
+    assert problems == {problem_hash(load_generated("gripper-new", 3, TRAIN_SEED_BASE, 1))}
+    assert contents == {ex.content for ex in made.examples} and len(contents) > 1
+    with pytest.raises(ConfigError, match="not the examples file the adapter was trained on"):
+        examples_training_hashes(path, "0" * 64)
+
+
+def test_an_adapter_folder_records_what_it_trained_on_and_a_changed_record_is_refused(
+    tmp_path: Path,
+) -> None:
+    from nsplan.policy.adapter import TRAINED_FILE, write_trained
+    from nsplan.policy.example_file import write_examples
+    from nsplan.policy.heldout import adapter_training_hashes, examples_training_hashes
+
+    made = problem_examples(
+        "gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
+    )
+    examples = tmp_path / "examples.jsonl"
+    write_examples(examples, made.examples)
+    assert adapter_training_hashes(tmp_path) is None  # no record: nothing is claimed
+    sha = write_trained(tmp_path / TRAINED_FILE, examples)
+    (tmp_path / "manifest.json").write_text(json.dumps({"trained_sha256": sha}))
+    assert adapter_training_hashes(tmp_path) == examples_training_hashes(examples)
+    (tmp_path / TRAINED_FILE).write_bytes(b"\x1f\x8b tampered")
+    with pytest.raises(ConfigError, match="does not match its adapter's manifest"):
+        adapter_training_hashes(tmp_path)

@@ -71,6 +71,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     train.set_defaults(run=run_train)
     export = sub.add_parser("export", help="write DIR/adapter.gguf from DIR's checkpoint")
     export.add_argument("out", type=Path, metavar="DIR")
+    export.add_argument(
+        "--examples",
+        type=Path,
+        metavar="FILE.jsonl",
+        help="the run's examples file: record its hash and what it trains on in DIR",
+    )
     export.set_defaults(run=run_export)
 
 
@@ -305,11 +311,13 @@ def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     state = args.out / "checkpoint" / "state.json"
     if not state.exists():
         raise ConfigError(f"{args.out} holds no checkpoint ({state} is missing)")
+    if args.examples is not None and not args.examples.is_file():
+        raise ConfigError(f"--examples {args.examples}: no such file")
     record = json.loads(state.read_text())
     manifest = write_adapter(
         args.out,
         record["config"],
-        None,
+        args.examples,
         result={
             "tokens": record["tokens"],
             "steps": record["step"],

@@ -4,7 +4,8 @@ An adapter folder holds ``adapter.gguf`` (the GGUF LoRA file llama.cpp loads) an
 ``manifest.json``: the adapter's SHA-256, the plan prompt it was trained on, the base model
 it was trained for, the training configuration and the command that made it. The shipped
 adapter lives in the package (``nsplan/llm/adapters/<name>/``); ``--llm embedded`` loads it,
-``--llm 'embedded?adapter=none'`` runs the base model, ``?adapter=DIR`` another one.
+``--llm 'embedded?adapter=none'`` runs the base model, ``?adapter=NAME`` another shipped
+one (``smollm2-plan-v1``), ``?adapter=DIR`` an adapter folder.
 
 Reading lives here, in the language-model layer that loads adapters; the policy trainer
 (``nsplan policy``) writes folders in this format and imports these names, never the reverse.
@@ -27,6 +28,7 @@ __all__ = [
     "load_adapter",
     "resolve_adapter",
     "shipped_adapter_dir",
+    "shipped_adapters",
 ]
 
 #: The folder name of the adapter shipped in the package and loaded by default.
@@ -62,9 +64,15 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def shipped_adapter_dir() -> Path:
-    """Return the folder of the shipped adapter (package data)."""
-    return Path(str(resources.files("nsplan.llm").joinpath(f"adapters/{SHIPPED_ADAPTER}")))
+def shipped_adapter_dir(name: str = SHIPPED_ADAPTER) -> Path:
+    """Return the folder of a shipped adapter (package data); the default one unless named."""
+    return Path(str(resources.files("nsplan.llm").joinpath(f"adapters/{name}")))
+
+
+def shipped_adapters() -> tuple[str, ...]:
+    """Return the names of the adapters shipped in the package (``adapter=NAME`` loads one)."""
+    root = Path(str(resources.files("nsplan.llm").joinpath("adapters")))
+    return tuple(sorted(p.name for p in root.iterdir() if (p / "manifest.json").is_file()))
 
 
 def load_adapter(folder: Path, scale: float = 1.0) -> AdapterInfo:
@@ -96,14 +104,19 @@ def load_adapter(folder: Path, scale: float = 1.0) -> AdapterInfo:
 
 
 def resolve_adapter(option: str, scale: float = 1.0) -> AdapterInfo | None:
-    """Resolve an ``adapter=`` spec option: none, default (the shipped one), DIR or FILE.gguf.
+    """Resolve an ``adapter=`` spec option: none, default, a shipped NAME, DIR or FILE.gguf.
 
     A bare GGUF LoRA file has no manifest: it is named by its file name and hash, and says
     nothing about a plan prompt.
     """
     if option == "none":
         return None
-    folder = shipped_adapter_dir() if option == "default" else Path(option).expanduser()
+    if option == "default":
+        folder = shipped_adapter_dir()
+    elif option in shipped_adapters():
+        folder = shipped_adapter_dir(option)
+    else:
+        folder = Path(option).expanduser()
     if folder.suffix == ".gguf" and folder.is_file():
         return AdapterInfo(folder, folder.name, file_sha256(folder), None, scale)
     return load_adapter(folder, scale)

@@ -16,7 +16,39 @@ from typing import Any
 
 from nsplan.llm.adapter import file_sha256
 
-__all__ = ["write_adapter"]
+__all__ = ["TRAINED_FILE", "write_adapter", "write_trained"]
+
+#: The adapter folder's record of what it was trained on (``nsplan.policy.heldout``).
+TRAINED_FILE = "trained.json.gz"
+
+
+def write_trained(path: Path, examples: Path) -> str:
+    """Write the problem and content hashes ``examples`` trains on (gzip JSON); its SHA-256.
+
+    An evaluation holds these out (``heldout.adapter_training_hashes``) without the examples
+    file, which is too large to ship; the manifest records this file's hash.
+    """
+    import gzip
+
+    from nsplan.policy.heldout import examples_training_hashes
+
+    problems, contents = examples_training_hashes(examples)
+    record = {"problems": sorted(problems), "contents": sorted(contents)}
+    data = json.dumps(record, sort_keys=True).encode()
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_bytes(gzip.compress(data, mtime=0))
+    tmp.replace(path)
+    return file_sha256(path)
+
+
+def _previous_result(manifest: Path, result: dict[str, Any]) -> dict[str, Any] | None:
+    """Return the result an earlier export of the same checkpoint recorded, if there is one."""
+    try:
+        old = json.loads(manifest.read_text("utf-8"))["result"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    same = old.get("steps") == result.get("steps") and old.get("tokens") == result.get("tokens")
+    return dict(old) if same and len(old) > len(result) else None
 
 
 def _head_counts() -> tuple[int, int]:
@@ -58,6 +90,10 @@ def write_adapter(
     }
     if examples is not None:
         manifest["examples_sha256"] = file_sha256(examples)
+        manifest["trained_sha256"] = write_trained(out / TRAINED_FILE, examples)
+    previous = _previous_result(out / "manifest.json", result)
+    if previous is not None:  # a re-export keeps what the training run said about itself
+        manifest["result"] = previous
     tmp = out / "manifest.json.part"
     tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n", "utf-8")
     tmp.replace(out / "manifest.json")

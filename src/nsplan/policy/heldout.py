@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 __all__ = [
     "EVAL_COUNT",
@@ -38,6 +39,8 @@ __all__ = [
     "evaluation_heldout",
     "evaluation_items",
     "evaluation_problem_hashes",
+    "adapter_training_hashes",
+    "examples_training_hashes",
     "shipped_training_items",
     "shipped_training_hashes",
     "shipped_training_subproblem_hashes",
@@ -208,3 +211,53 @@ def distinct_heldout(
         seen.add(digest)
         out.append((index, digest))
     return out
+
+
+def examples_training_hashes(
+    path: Path, sha256: str | None = None
+) -> tuple[frozenset[str], frozenset[str]]:
+    """Return what an examples file trains on: its problems' hashes and its examples' contents.
+
+    The problems are regenerated from each example's (domain, n, seed, index) and hashed, so
+    an evaluation problem equal to any training problem is excluded, whatever part of it the
+    file holds; the contents are the (sub-)problem hashes the examples carry (every suffix
+    of a target plan has its own). ``sha256`` (an adapter manifest's ``examples_sha256``)
+    must match the file, so the check is made against the very file the adapter saw.
+    """
+    from nsplan.errors import ConfigError
+    from nsplan.llm.adapter import file_sha256
+    from nsplan.policy.example_file import read_examples
+
+    if sha256 is not None and file_sha256(path) != sha256:
+        raise ConfigError(
+            f"{path} is not the examples file the adapter was trained on (sha256 "
+            f"{file_sha256(path)[:12]}, the manifest says {sha256[:12]})"
+        )
+    examples = read_examples(path)
+    items = sorted({(ex.domain, ex.n, ex.seed, ex.index) for ex in examples})
+    contents = frozenset(ex.content for ex in examples if ex.content)
+    return _problem_hashes(items), contents
+
+
+def adapter_training_hashes(folder: Path) -> tuple[frozenset[str], frozenset[str]] | None:
+    """Return what an adapter folder says it was trained on, None if it does not say.
+
+    ``nsplan policy train`` (and ``export --examples``) write ``trained.json.gz``, the
+    problem and content hashes of the examples file, with its SHA-256 in the manifest; a
+    file that does not match the manifest is refused. v1 predates the file: its training
+    set is known by its recipe (``shipped_training_hashes``).
+    """
+    import gzip
+    import json
+
+    from nsplan.errors import ConfigError
+    from nsplan.llm.adapter import file_sha256
+
+    path = folder / "trained.json.gz"
+    if not path.is_file():
+        return None
+    expected = json.loads((folder / "manifest.json").read_text("utf-8")).get("trained_sha256")
+    if file_sha256(path) != expected:
+        raise ConfigError(f"{path} does not match its adapter's manifest")
+    record = json.loads(gzip.decompress(path.read_bytes()))
+    return frozenset(record["problems"]), frozenset(record["contents"])

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from nsplan.errors import ConfigError
+from nsplan.policy.base_model import load_base_model
 from nsplan.policy.example_file import TrainingExample, read_examples
 from nsplan.policy.plan_data import PROMPTS
 
@@ -95,21 +96,6 @@ class TrainResult:
     wall_time_s: float
     checkpoint: Path
     resumed_from_step: int
-
-
-def load_base_model(dtype: str = "float32") -> tuple[Any, Any]:
-    """Load the embedded GGUF into transformers: (tokenizer, model), on the CPU."""
-    import torch
-    from transformers import AutoModelForCausalLM, AutoTokenizer
-
-    from nsplan.llm.embedded import find_embedded_model
-
-    path = find_embedded_model()
-    tok = AutoTokenizer.from_pretrained(str(path.parent), gguf_file=path.name)
-    model = AutoModelForCausalLM.from_pretrained(
-        str(path.parent), gguf_file=path.name, dtype=getattr(torch, dtype)
-    )
-    return tok, model
 
 
 def encode(tok: Any, ex: TrainingExample) -> tuple[list[int], int]:
@@ -193,6 +179,7 @@ def train(
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     examples = read_examples(cfg.examples)
+    _checkpoint_state(cfg, cfg.out / "checkpoint")
     tok, base = load_base_model()
     encoded = [encode(tok, ex) for ex in examples]
     keep = [i for i, (ids, _) in enumerate(encoded) if len(ids) <= cfg.max_len]
@@ -246,6 +233,22 @@ def train(
     return TrainResult(done, step, loss_ema, clock() - start, ckpt, resumed)
 
 
+def _checkpoint_state(cfg: TrainConfig, ckpt: Path) -> dict[str, Any] | None:
+    """Read ``ckpt``'s state, None if there is none; refuse one of another configuration.
+
+    Asked before the base model is loaded, so a refused resume costs no model load.
+    """
+    state_file = ckpt / "state.json"
+    if not state_file.exists():
+        return None
+    state: dict[str, Any] = json.loads(state_file.read_text())
+    if state["config"] != _comparable(cfg):
+        raise ConfigError(
+            f"{ckpt} was trained with another configuration; use another --out or delete it"
+        )
+    return state
+
+
 def _resume(model: Any, opt: Any, cfg: TrainConfig, ckpt: Path) -> tuple[int, int, float]:
     """Load ``ckpt`` into the model and optimiser if it exists; return step, tokens, loss.
 
@@ -255,14 +258,9 @@ def _resume(model: Any, opt: Any, cfg: TrainConfig, ckpt: Path) -> tuple[int, in
     from peft import set_peft_model_state_dict
     from safetensors.torch import load_file
 
-    state_file = ckpt / "state.json"
-    if not state_file.exists():
+    state = _checkpoint_state(cfg, ckpt)
+    if state is None:
         return 0, 0, float("nan")
-    state = json.loads(state_file.read_text())
-    if state["config"] != _comparable(cfg):
-        raise ConfigError(
-            f"{ckpt} was trained with another configuration; use another --out or delete it"
-        )
     set_peft_model_state_dict(model, load_file(str(ckpt / "adapter_model.safetensors")))
     opt.load_state_dict(torch.load(ckpt / "optimizer.pt", weights_only=True))
     return int(state["step"]), int(state["tokens"]), float(state["loss"])
