@@ -86,7 +86,7 @@ def _sub_table(rows: list[dict[str, Any]]) -> _Table:
     sub: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["level"] == "sub":
-            sub[(r["config"], r["domain"], r["n"])].append(r)
+            sub[(_sub_config(r), r["domain"], r["n"])].append(r)
     if not sub:
         return _Table(())
     lines = [
@@ -109,6 +109,42 @@ def _sub_table(rows: list[dict[str, Any]]) -> _Table:
             f"{trees}/{len(rs)} | {pure}/{len(rs)} |"
         )
     return _Table(tuple(lines), unchecked=any_unchecked)
+
+
+def _sub_config(row: dict[str, Any]) -> str:
+    """Name a sub row's configuration with the decomposer that made its sub-problems."""
+    mode = row.get("subgoals", "agenda")
+    return row["config"] if mode == "agenda" else f"{row['config']} ({mode})"
+
+
+#: Witness-length columns of the sub-problem table by length (the last one is open-ended).
+_WITNESS = (1, 2, 3, 4, 5, 8)
+
+
+def _witness_table(rows: list[dict[str, Any]]) -> _Table:
+    """Tabulate pure MCTS success on sub-problems by the length of their shortest plan."""
+    by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["level"] == "sub":
+            by[_sub_config(r)].append(r)
+    if not by:
+        return _Table(())
+    heads = [f"{lo}-{hi - 1}" if hi - lo > 1 else str(lo) for lo, hi in zip(_WITNESS, _WITNESS[1:])]
+    lines = [
+        "| config \\ witness steps | " + " | ".join(heads) + f" | {_WITNESS[-1]}+ | <= 4 |",
+        "|---|" + "---|" * (len(heads) + 2),
+    ]
+    for config, all_rs in sorted(by.items()):
+        rs, _ = _distinct(all_rs, "sub_hash")
+        bounds = [*_WITNESS, 10**9]
+        cells = []
+        for lo, hi in zip(bounds, bounds[1:]):
+            cell = [r for r in rs if lo <= r["witness_length"] < hi]
+            cells.append(f"{sum(r['pure'] for r in cell)}/{len(cell)}" if cell else "-")
+        short = [r for r in rs if r["witness_length"] <= 4]
+        cells.append(f"{sum(r['pure'] for r in short)}/{len(short)}")
+        lines.append(f"| {config} | " + " | ".join(cells) + " |")
+    return _Table(tuple(lines))
 
 
 def _problem_row(
@@ -189,7 +225,12 @@ def summary(
         rows = [r for r in rows if r["level"] != "sub" or r["part"] < parts]
     selection = {(r["domain"], r["n"], r["wanted"]): r for r in rows if r["level"] == "selection"}
     none_found = {(d, n) for (d, n, _), r in selection.items() if r["found"] == 0}
-    tables = (_selection_table(selection), _sub_table(rows), _problem_table(rows, none_found))
+    tables = (
+        _selection_table(selection),
+        _sub_table(rows),
+        _witness_table(rows),
+        _problem_table(rows, none_found),
+    )
     out: list[str] = []
     for table in tables:
         if table.lines:
