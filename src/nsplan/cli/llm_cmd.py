@@ -31,6 +31,7 @@ from nsplan.llm import (
     ModelInfo,
     make_model,
 )
+from nsplan.llm.cache_file import user_cache_root
 
 __all__ = ["ENV_CACHE", "add_llm_arguments", "cache_path", "model_from_args", "register"]
 
@@ -89,9 +90,7 @@ def cache_path(args: argparse.Namespace, env: Mapping[str, str] | None = None) -
     chosen = getattr(args, "cache", None) or source.get(ENV_CACHE)
     if chosen:
         return Path(chosen).expanduser()
-    xdg = source.get("XDG_CACHE_HOME", "")
-    root = Path(xdg) if xdg and Path(xdg).is_absolute() else Path("~/.cache").expanduser()
-    return root / "nsplan" / "llm.sqlite3"
+    return user_cache_root(source) / "llm.sqlite3"
 
 
 def model_from_args(

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from nsplan.errors import CacheCorruptError, CacheError, ConfigError, LLMRespons
 from nsplan.llm.types import Sample
 
 __all__ = [
+    "user_cache_root",
     "CACHE_SCHEMA",
     "CACHE_VERSION",
     "corrupt_error",
@@ -31,6 +33,20 @@ __all__ = [
     "open_readwrite",
     "transaction",
 ]
+
+
+def user_cache_root(env: Mapping[str, str] | None = None) -> Path:
+    """Return nsplan's folder in the user's cache, by the XDG base-directory rules.
+
+    ``$XDG_CACHE_HOME/nsplan`` when that variable holds an absolute path (the specification
+    says to ignore a relative one), else ``~/.cache/nsplan``: the LLM cache file's default
+    folder, and where the policy keeps its converted base model.
+    """
+    source = os.environ if env is None else env
+    xdg = source.get("XDG_CACHE_HOME", "")
+    root = Path(xdg) if xdg and Path(xdg).is_absolute() else Path("~/.cache").expanduser()
+    return root / "nsplan"
+
 
 CACHE_SCHEMA = "nsplan-llm-cache"
 CACHE_VERSION = 1

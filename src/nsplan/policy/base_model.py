@@ -13,9 +13,9 @@ A cache that cannot be written costs nothing but the saving.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,12 +27,11 @@ _DONE = "nsplan-converted"
 _WEIGHTS = "model.safetensors"
 
 
-def base_model_cache(environ: dict[str, str] | None = None) -> Path:
+def base_model_cache(environ: Mapping[str, str] | None = None) -> Path:
     """Return the folder converted base models are kept in (XDG base-directory rules)."""
-    source = os.environ if environ is None else environ
-    xdg = source.get("XDG_CACHE_HOME", "")
-    root = Path(xdg) if xdg and Path(xdg).is_absolute() else Path("~/.cache").expanduser()
-    return root / "nsplan" / "base-models"
+    from nsplan.llm.cache_file import user_cache_root
+
+    return user_cache_root(environ) / "base-models"
 
 
 def load_base_model(dtype: str = "float32", cache: Path | None = None) -> tuple[Any, Any]:
