@@ -145,8 +145,7 @@ def _model(config: str, threads: int) -> Any:
 
 
 def run_sub(args: argparse.Namespace, config: str) -> None:
-    from nsplan.decomposition.examples import planning_examples
-    from nsplan.mcts import MCTSPlanner
+    from nsplan.mcts import MCTSPlanner, planning_examples
     from nsplan.model import content_hash
     from nsplan.planners import Budget
     from nsplan.policy.data import load_generated, subproblems

@@ -142,7 +142,7 @@ def test_model_spec_is_resolved_in_the_parent(monkeypatch: pytest.MonkeyPatch) -
     items = {i.method.label: i for i in config.items()}
     assert items["mcts"].llm == "embedded"
     adapter = items["mcts"].llm_adapter
-    assert adapter is not None and adapter.startswith("plan-v1@")
+    assert adapter is not None and adapter.startswith("smollm2-plan-v2@")
     assert items["fd"].llm is None and items["fd"].llm_adapter is None
     assert items["symbolic:decomposer=agenda"].llm is None
     monkeypatch.setenv("NSPLAN_LLM", "embedded?adapter=none")

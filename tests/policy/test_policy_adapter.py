@@ -20,16 +20,21 @@ from nsplan.mcts import MCTSPlanner
 from nsplan.model import content_hash, problem_hash
 from nsplan.planners import Budget
 from nsplan.policy.data import POLICY_PROMPT, load_generated, subproblems
-from nsplan.policy.heldout import shipped_training_hashes, shipped_training_subproblem_hashes
+from nsplan.policy.heldout import (
+    adapter_training_hashes,
+    shipped_training_hashes,
+    shipped_training_subproblem_hashes,
+)
 
 _EMBEDDED = [pytest.mark.embedded, pytest.mark.slow]
 
 
-def test_the_shipped_adapter_was_trained_on_the_policy_prompt() -> None:
-    """The trainer's prompt name is the one the shipped manifest gives the model layer."""
-    info = load_adapter(shipped_adapter_dir())
-    assert info.prompt == POLICY_PROMPT
-    assert make_model("embedded").identity.plan_prompt == POLICY_PROMPT
+def test_each_shipped_adapter_gets_the_prompt_it_was_trained_on() -> None:
+    """The default (v2) and v1 by name: the manifest's prompt is what the model layer sends."""
+    assert load_adapter(shipped_adapter_dir()).prompt == "plan_policy_v2"
+    assert make_model("embedded").identity.plan_prompt == "plan_policy_v2"
+    assert load_adapter(shipped_adapter_dir("smollm2-plan-v1")).prompt == POLICY_PROMPT
+    assert make_model("embedded?adapter=smollm2-plan-v1").identity.plan_prompt == POLICY_PROMPT
 
 
 def test_bench_records_name_the_adapter() -> None:
@@ -85,10 +90,12 @@ def test_adapter_changes_the_models_log_probabilities(spec: str) -> None:
     sub, _ = subproblems(task, Budget(time_s=30))[0]
     from nsplan.mcts.sampling import plan_prompt
 
+    model = make_model(spec)
+    version = model.identity.plan_prompt  # the shipped adapter's own prompt
     request = LLMRequest(
-        messages=plan_prompt(sub, (), version=POLICY_PROMPT), max_tokens=12, temperature=0.0
+        messages=plan_prompt(sub, (), version=version), max_tokens=12, temperature=0.0
     )
-    tuned = make_model(spec).complete(request).samples[0]
+    tuned = model.complete(request).samples[0]
     base = make_model(spec + "&adapter=none").complete(request).samples[0]
     assert tuned.tokens and base.tokens
     if tuned.text == base.text:
@@ -97,36 +104,45 @@ def test_adapter_changes_the_models_log_probabilities(spec: str) -> None:
     assert tuned.text.lstrip().startswith("(")
 
 
-def _applicable(spec: str, subs: list[tuple[object, object]], examples: bool) -> tuple[int, int]:
+def _pure(spec: str, task: object, subs: list[tuple[object, object]]) -> int:
+    """Pure MCTS successes on ``subs``, as benchmarks/bench_policy.py runs them (sub level)."""
     from nsplan.mcts import planning_examples
 
     model = make_model(spec)
-    accepted = checked = 0
+    solved = 0
     for sub, _ in subs:
-        shots = planning_examples(sub, 3, 0) if examples else ()  # type: ignore[arg-type]
-        planner = MCTSPlanner(model, examples=shots, ns=3, resample_rounds=0, fallback=None)
+        planner = MCTSPlanner(
+            model,
+            examples=planning_examples(task, 3, 0),  # type: ignore[arg-type]
+            ns=5,
+            constrain="grammar",
+            resample_rounds=0,
+            temperature=0.7,
+            fallback=None,
+            seed=0,
+        )
         result = planner.solve(sub, Budget(time_s=120))  # type: ignore[arg-type]
-        n = int(result.stats["checked_actions"])
-        checked += n
-        accepted += round(float(result.stats["applicable_share"]) * n)
+        solved += int(result.by_model and result.status.solved)
     model.close()
-    return accepted, checked
+    return solved
 
 
 @pytest.mark.slow
 @pytest.mark.embedded
-def test_tuned_policy_samples_more_applicable_actions_than_the_base_model() -> None:
-    """Sub-problems the shipped adapter was not trained on (by content), the grammar for both."""
-    task = load_generated("blocksworld-new", 3, 0, 1)
-    assert problem_hash(task) not in shipped_training_hashes()
-    trained = shipped_training_subproblem_hashes("blocksworld-new", 3)
+def test_v2_solves_more_held_out_short_sub_problems_than_v1() -> None:
+    """The first two landmark sub-problems (1-2 steps) of the first held-out Gripper-new n = 5
+    problem: neither adapter was trained on the problem or on them (by content)."""
+    task = load_generated("gripper-new", 5, 0, 0)
+    v2 = adapter_training_hashes(shipped_adapter_dir("smollm2-plan-v2"))
+    assert v2 is not None
+    assert problem_hash(task) not in shipped_training_hashes() | v2[0] | v2[1]
+    trained = shipped_training_subproblem_hashes("gripper-new", 5) | v2[1]
     subs = [
         (sub, plan)
-        for sub, plan in subproblems(task, Budget(time_s=30))
+        for sub, plan in subproblems(task, Budget(time_s=30), "landmarks")
         if content_hash(sub.domain_name, sub.init, sub.goal) not in trained
     ][:2]
-    assert subs
-    tuned = _applicable("embedded?threads=1", subs, examples=False)
-    base = _applicable("embedded?threads=1&adapter=none", subs, examples=True)
-    assert tuned[1] > 0
-    assert tuned[0] / tuned[1] > (base[0] / base[1] if base[1] else 0.0)
+    assert len(subs) == 2 and all(len(plan) <= 2 for _, plan in subs)
+    v2_solved = _pure("embedded?adapter=smollm2-plan-v2&threads=1", task, subs)
+    v1_solved = _pure("embedded?adapter=smollm2-plan-v1&threads=1", task, subs)
+    assert v2_solved > v1_solved

@@ -250,7 +250,9 @@ def test_a_tiny_v2_run_exports_an_adapter_that_is_served_v2(tmp_path: Path) -> N
     assert load_adapter(run).prompt == V2
     model = make_model(f"embedded?adapter={run}&threads=1")
     assert model.identity.plan_prompt == V2
-    assert make_model("embedded?threads=1").identity.plan_prompt == "plan_policy_v1"
+    assert make_model("embedded?threads=1").identity.plan_prompt == V2  # the shipped default
+    v1 = make_model("embedded?adapter=smollm2-plan-v1&threads=1")
+    assert v1.identity.plan_prompt == "plan_policy_v1"
 
 
 def test_an_examples_file_names_every_problem_and_suffix_it_trains_on(tmp_path: Path) -> None:

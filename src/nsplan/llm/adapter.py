@@ -5,7 +5,7 @@ An adapter folder holds ``adapter.gguf`` (the GGUF LoRA file llama.cpp loads) an
 it was trained for, the training configuration and the command that made it. The shipped
 adapter lives in the package (``nsplan/llm/adapters/<name>/``); ``--llm embedded`` loads it,
 ``--llm 'embedded?adapter=none'`` runs the base model, ``?adapter=NAME`` another shipped
-one (``smollm2-plan-v1``), ``?adapter=DIR`` an adapter folder.
+one (``smollm2-plan-v1``, the first policy), ``?adapter=DIR`` an adapter folder.
 
 Reading lives here, in the language-model layer that loads adapters; the policy trainer
 (``nsplan policy``) writes folders in this format and imports these names, never the reverse.
@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 #: The folder name of the adapter shipped in the package and loaded by default.
-SHIPPED_ADAPTER = "smollm2-plan-v1"
+SHIPPED_ADAPTER = "smollm2-plan-v2"
 
 
 @dataclass(frozen=True, slots=True)
