@@ -13,6 +13,7 @@ _HAVE_TRAINING = all(importlib.util.find_spec(m) for m in ("torch", "peft", "tra
 needs_training = pytest.mark.skipif(not _HAVE_TRAINING, reason="needs torch, peft, transformers")
 
 
+@pytest.mark.slow
 @pytest.mark.embedded
 @needs_training
 def test_the_converted_model_is_the_gguf_model(tmp_path: Path) -> None:
