@@ -1,4 +1,4 @@
-"""What the policy must never be trained on, and what the shipped adapter was trained on.
+"""What the policy must never be trained on, and what the shipped adapters were trained on.
 
 "Held out" is decided by content (``nsplan.model.problem_hash``), never by seed: generated
 problems of different seeds can be the same problem (Blocksworld-new at n = 2 has only two,
@@ -14,9 +14,11 @@ for all 810 problems on one core), so they are computed for the sizes a training
 only: n counts objects that are somewhere in every reachable state (blocks, balls, shots =
 n + 1), so a state fixes its size and a sub-problem of size n can only equal one of size n.
 
-The shipped adapter's training set is known by its recipe (``SHIPPED_*`` below, the
-``nsplan policy data`` defaults it was made with; its examples file is not in the repo), so
-its problems can be regenerated and their hashes compared with what an evaluation runs.
+The first shipped adapter's (v1, ``smollm2-plan-v1``) training set is known by its recipe
+(``SHIPPED_*`` below, the ``nsplan policy data`` defaults it was made with; its examples
+file is not in the repo), so its problems can be regenerated and their hashes compared with
+what an evaluation runs; ``shipped_training_*`` name v1's. Later adapters say what they
+trained on themselves (``adapter_training_hashes``: the folder's ``trained.json.gz``).
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ EVAL_DOMAINS = ("blocksworld-new", "gripper-new", "barman-new")
 #: The sweep's sizes (and Blocksworld-new's n = 2, which the policy's evaluation runs).
 EVAL_NS = tuple(range(2, 11))
 
-#: Plan-task problems per size and domain of the shipped adapter (``nsplan policy data``).
+#: Plan-task problems per size and domain of v1's training set (``nsplan policy data``).
 SHIPPED_PROBLEMS = {"blocksworld-new": 40, "gripper-new": 40, "barman-new": 25}
 #: Its sizes, secondary-task problems per size and first seed.
 SHIPPED_SIZES = tuple(range(2, 8))
@@ -162,7 +164,7 @@ def evaluation_heldout(
 
 
 def shipped_training_items() -> list[Problem]:
-    """List the problems the shipped adapter's examples were made of (domain, n, seed, index).
+    """List the problems v1's examples were made of (domain, n, seed, index).
 
     Its decomposition and formulation problems are the first ``SHIPPED_SECONDARY`` of each
     size, a subset of the plan problems, so the plan problems are all of them.
@@ -174,12 +176,12 @@ def shipped_training_items() -> list[Problem]:
 
 
 def shipped_training_hashes() -> frozenset[str]:
-    """Return the problem hashes of the shipped adapter's training problems (about 2 s)."""
+    """Return the problem hashes of v1's training problems (about 2 s)."""
     return _problem_hashes(shipped_training_items())
 
 
 def shipped_training_subproblem_hashes(domain: str, n: int, jobs: int = 1) -> frozenset[str]:
-    """Return the sub-problem hashes of the shipped adapter's training problems of one size.
+    """Return the (agenda) sub-problem hashes of v1's training problems of one size.
 
     Seconds to minutes per size (Barman-new n = 6: about 25 problems x 6 s), so it is asked
     for one size at a time, when sub-problems of that size are evaluated.
