@@ -115,6 +115,7 @@ def _pure(spec: str, task: object, subs: list[tuple[object, object]]) -> int:
             model,
             examples=planning_examples(task, 3, 0),  # type: ignore[arg-type]
             ns=5,
+            max_tokens=64,  # a 1-2 step plan is about 25 tokens; a sample's prefix is the same
             constrain="grammar",
             resample_rounds=0,
             temperature=0.7,
@@ -136,7 +137,7 @@ def test_v2_solves_more_held_out_short_sub_problems_than_v1() -> None:
     v2 = adapter_training_hashes(shipped_adapter_dir("smollm2-plan-v2"))
     assert v2 is not None
     assert problem_hash(task) not in shipped_training_hashes() | v2[0] | v2[1]
-    trained = shipped_training_subproblem_hashes("gripper-new", 5) | v2[1]
+    trained = shipped_training_subproblem_hashes("gripper-new", 5, jobs=2) | v2[1]
     subs = [
         (sub, plan)
         for sub, plan in subproblems(task, Budget(time_s=30), "landmarks")
