@@ -278,9 +278,13 @@ def test_an_examples_file_names_every_problem_and_suffix_it_trains_on(tmp_path: 
 def test_an_adapter_folder_records_what_it_trained_on_and_a_changed_record_is_refused(
     tmp_path: Path,
 ) -> None:
-    from nsplan.policy.adapter import TRAINED_FILE, write_trained
     from nsplan.policy.example_file import write_examples
-    from nsplan.policy.heldout import adapter_training_hashes, examples_training_hashes
+    from nsplan.policy.heldout import (
+        TRAINED_FILE,
+        adapter_training_hashes,
+        examples_training_hashes,
+        write_training_record,
+    )
 
     made = problem_examples(
         "gripper-new", 2, TRAIN_SEED_BASE, 0, ("plan",), heldout=None, plan_data=V2_DATA
@@ -288,7 +292,7 @@ def test_an_adapter_folder_records_what_it_trained_on_and_a_changed_record_is_re
     examples = tmp_path / "examples.jsonl"
     write_examples(examples, made.examples)
     assert adapter_training_hashes(tmp_path) is None  # no record: nothing is claimed
-    sha = write_trained(tmp_path / TRAINED_FILE, examples)
+    sha = write_training_record(tmp_path, examples)
     (tmp_path / "manifest.json").write_text(json.dumps({"trained_sha256": sha}))
     assert adapter_training_hashes(tmp_path) == examples_training_hashes(examples)
     (tmp_path / TRAINED_FILE).write_bytes(b"\x1f\x8b tampered")

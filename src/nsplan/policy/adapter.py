@@ -16,29 +16,7 @@ from typing import Any
 
 from nsplan.llm.adapter import file_sha256
 
-__all__ = ["TRAINED_FILE", "write_adapter", "write_trained"]
-
-#: The adapter folder's record of what it was trained on (``nsplan.policy.heldout``).
-TRAINED_FILE = "trained.json.gz"
-
-
-def write_trained(path: Path, examples: Path) -> str:
-    """Write the problem and content hashes ``examples`` trains on (gzip JSON); its SHA-256.
-
-    An evaluation holds these out (``heldout.adapter_training_hashes``) without the examples
-    file, which is too large to ship; the manifest records this file's hash.
-    """
-    import gzip
-
-    from nsplan.policy.heldout import examples_training_hashes
-
-    problems, contents = examples_training_hashes(examples)
-    record = {"problems": sorted(problems), "contents": sorted(contents)}
-    data = json.dumps(record, sort_keys=True).encode()
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_bytes(gzip.compress(data, mtime=0))
-    tmp.replace(path)
-    return file_sha256(path)
+__all__ = ["write_adapter"]
 
 
 def _previous_result(manifest: Path, result: dict[str, Any]) -> dict[str, Any] | None:
@@ -74,6 +52,7 @@ def write_adapter(
     from nsplan.llm.embedded import find_embedded_model
     from nsplan.policy.data import POLICY_PROMPT
     from nsplan.policy.export import export_gguf_lora
+    from nsplan.policy.heldout import write_training_record
 
     state = load_file(str(out / "checkpoint" / "adapter_model.safetensors"))
     n_head, n_head_kv = _head_counts()
@@ -90,7 +69,7 @@ def write_adapter(
     }
     if examples is not None:
         manifest["examples_sha256"] = file_sha256(examples)
-        manifest["trained_sha256"] = write_trained(out / TRAINED_FILE, examples)
+        manifest["trained_sha256"] = write_training_record(out, examples)
     previous = _previous_result(out / "manifest.json", result)
     if previous is not None:  # a re-export keeps what the training run said about itself
         manifest["result"] = previous

@@ -41,8 +41,10 @@ __all__ = [
     "evaluation_heldout",
     "evaluation_items",
     "evaluation_problem_hashes",
+    "TRAINED_FILE",
     "adapter_training_hashes",
     "examples_training_hashes",
+    "write_training_record",
     "shipped_training_items",
     "shipped_training_hashes",
     "shipped_training_subproblem_hashes",
@@ -64,6 +66,9 @@ SHIPPED_PROBLEMS = {"blocksworld-new": 40, "gripper-new": 40, "barman-new": 25}
 SHIPPED_SIZES = tuple(range(2, 8))
 SHIPPED_SECONDARY = 8
 SHIPPED_SEED = 1000
+
+#: An adapter folder's record of what it was trained on (``write_training_record``).
+TRAINED_FILE = "trained.json.gz"
 
 #: One generated problem: domain, size, seed, index (``training_items`` without the tasks).
 Problem = tuple[str, int, int, int]
@@ -241,6 +246,26 @@ def examples_training_hashes(
     return _problem_hashes(items), contents
 
 
+def write_training_record(folder: Path, examples: Path) -> str:
+    """Write ``folder/TRAINED_FILE``: what ``examples`` trains on (gzip JSON); its SHA-256.
+
+    An evaluation holds these out (``adapter_training_hashes``) without the examples file,
+    which is too large to ship; the adapter's manifest records this file's hash.
+    """
+    import gzip
+    import json
+
+    from nsplan.llm.adapter import file_sha256
+
+    problems, contents = examples_training_hashes(examples)
+    record = {"problems": sorted(problems), "contents": sorted(contents)}
+    path = folder / TRAINED_FILE
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_bytes(gzip.compress(json.dumps(record, sort_keys=True).encode(), mtime=0))
+    tmp.replace(path)
+    return file_sha256(path)
+
+
 def adapter_training_hashes(folder: Path) -> tuple[frozenset[str], frozenset[str]] | None:
     """Return what an adapter folder says it was trained on, None if it does not say.
 
@@ -255,7 +280,7 @@ def adapter_training_hashes(folder: Path) -> tuple[frozenset[str], frozenset[str
     from nsplan.errors import ConfigError
     from nsplan.llm.adapter import file_sha256
 
-    path = folder / "trained.json.gz"
+    path = folder / TRAINED_FILE
     if not path.is_file():
         return None
     expected = json.loads((folder / "manifest.json").read_text("utf-8")).get("trained_sha256")
