@@ -142,3 +142,23 @@ def test_cli_plans_with_the_landmark_decomposer(capsys: pytest.CaptureFixture[st
     argv = ["plan", "tests/data/blocksworld/domain.pddl", "tests/data/blocksworld/p01.pddl"]
     assert main([*argv, "--method", "symbolic", "--decomposer", "landmarks"]) == 0
     assert "valid plan" in capsys.readouterr().out
+
+
+def test_steps_inside_one_agenda_group_are_checked_against_the_literals_before_them() -> None:
+    """IPC probBLOCKS-17-0: the agenda gives one group of goal literals; no step may hold a
+    block that a kept literal of the same group has another block standing on.
+
+    Before the fix the steps of every literal of a group were found from the group's first
+    state, so ``(holding j)`` was asked together with ``(on d j)``: an unreachable subgoal
+    the relaxation cannot refute, and the run timed out on it after 36 s. Now each literal's
+    steps come from a dry run to the literals before it.
+    """
+    ipc = Path(__file__).parent.parent / "data" / "ipc" / "blocksworld"
+    task = load_task(ipc / "domain.pddl", ipc / "probBLOCKS-17-0.pddl")
+    dec = LandmarkDecomposer().decompose(task, task.init, task.goal, Budget(30))
+    for subgoal in dec.subgoals:
+        held = {lit.atom[1][0] for lit in subgoal if lit.atom[0] == "holding"}
+        under = {lit.atom[1][1] for lit in subgoal if lit.atom[0] == "on" and lit.positive}
+        assert not held & under, [str(g) for g in subgoal]
+    result = make_method("symbolic:decomposer=landmarks").solve(task, Budget(60))
+    assert result.plan is not None and validate(task, result.plan).valid, result.message

@@ -51,7 +51,8 @@ def test_symbolic_agenda_solves_ipc_blocksworld(problem: str) -> None:
 def test_too_small_budget_triggers_redecomposition() -> None:
     """A sub-problem over its state budget is decomposed again and then solved."""
     task = generated("blocksworld-new", 5)
-    tight = WeightedAStar(weight=float("inf"), max_states=200)
+    # The undivided search needs about 100 states here (boosted greedy search).
+    tight = WeightedAStar(weight=float("inf"), max_states=50)
     whole = NeuroSymbolicPlanner(NoDecomposer(), tight, max_depth=0).solve(task, Budget(60))
     assert whole.plan is None and whole.failure_stage == "planning"
     planner = NeuroSymbolicPlanner(

@@ -13,7 +13,7 @@ from nsplan.decomposition import Decomposition
 from nsplan.model import Literal, validate
 from nsplan.pddl import parse_task
 from nsplan.pipeline import NeuroSymbolicPlanner, make_method
-from nsplan.planners import Budget, Status
+from nsplan.planners import Budget
 from nsplan.planners.search import WeightedAStar
 
 DOMAIN = """
@@ -97,16 +97,15 @@ def test_the_rescue_is_nsplans_option_and_off_in_the_papers_configurations() -> 
 @pytest.mark.slow
 def test_barman_new_seed_9191_is_no_longer_lost_to_a_dead_end() -> None:
     """The problem issue 21 names: the agenda's sub-plans led into a dead end (shaker state)
-    that the three backtracks did not undo; whole-problem lama-first solves it, and now the
-    decomposing method does too."""
+    that the three backtracks did not undo; whole-problem lama-first solves it. The rescue
+    then planned it undivided. Since the greedy search boosts helpful actions its sub-plans
+    no longer enter that dead end, so it is solved with the rescue and without (the rescue
+    itself is tested on the one-way domain above: 80 seeds of Barman-new n = 10, 9180-9259,
+    gave no dead end to test it on)."""
     from nsplan.domains import get_domain
 
     dom = get_domain("barman-new")
     task = parse_task(dom.domain_pddl, dom.generate(10, 9191, 0).problem_pddl)
-    result = make_method("symbolic:decomposer=agenda").solve(task, Budget(time_s=120))
-    assert result.status is not Status.UNSOLVABLE
-    assert result.plan is not None and validate(task, result.plan).valid
-    assert result.stats["rescues"] >= 1
-    without = "symbolic:decomposer=agenda,rescue=false"
-    paper = make_method(without).solve(task, Budget(time_s=120))
-    assert paper.plan is None  # the failure the rescue exists for
+    for spec in ("symbolic:decomposer=agenda", "symbolic:decomposer=agenda,rescue=false"):
+        result = make_method(spec).solve(task, Budget(time_s=120))
+        assert result.plan is not None and validate(task, result.plan).valid, spec

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import pytest
@@ -9,7 +10,8 @@ import pytest
 from nsplan.model import Literal, validate
 from nsplan.pddl import load_task
 from nsplan.planners import BreadthFirstSearch, Budget, Status
-from nsplan.planners.search import WeightedAStar
+from nsplan.planners.bitset import BitsetTask
+from nsplan.planners.search import GREEDY, Ordering, WeightedAStar, best_first
 from pipeline_support import generated
 
 IPC = Path(__file__).parent.parent / "data" / "ipc"
@@ -48,3 +50,31 @@ def test_same_task_same_plan() -> None:
     a = WeightedAStar(weight=float("inf")).solve(task, Budget(30)).plan
     b = WeightedAStar(weight=float("inf")).solve(task, Budget(30)).plan
     assert a == b and a is not None
+
+
+def test_boosting_the_helpful_list_shortens_barman_cocktail_plans() -> None:
+    """GREEDY boosts the helpful list after progress, as lama-first does: shorter plans here.
+
+    On Barman-new n = 6 (seed 11) each single-cocktail sub-problem takes 10-11 steps with
+    the boost and 12 without; every plan stays valid.
+    """
+    task = generated("barman-new", 6)
+    plain = Ordering(0.0, 1.0, lazy=True, preferred=True)
+    assert GREEDY.boost > 0 and plain.boost == 0
+    totals = []
+    for order in (GREEDY, plain):
+        total = 0
+        for lit in task.goal:
+            sub = task.with_problem(goal=(lit,))
+            status, plan, _ = best_first(
+                BitsetTask(sub),
+                order,
+                deadline=float("inf"),
+                clock=time.perf_counter,
+                max_states=5000,
+                stats={},
+            )
+            assert plan is not None and validate(sub, plan).valid, status
+            total += len(plan)
+        totals.append(total)
+    assert totals[0] < totals[1]

@@ -124,8 +124,12 @@ class LandmarkDecomposer:
         The steps of agenda subgoal ``k`` are found from an estimate of the state in which
         it will be planned: the end of a capped greedy search (the dry run) for subgoal
         ``k - 1`` from the estimate before it. Landmarks found from the initial state go
-        stale once earlier subgoals have moved things (a block already cleared). After a
-        failed dry run the estimate stays where it is (the later ones would fail too).
+        stale once earlier subgoals have moved things (a block already cleared). Within an
+        agenda subgoal of several new literals, each literal's steps come from a dry run to
+        the literals before it (``_group``). After a failed dry run there is no estimate to
+        check steps against, so the later agenda subgoals are kept as the agenda has them
+        (noted ``stale``): a step checked against a state where its kept literals do not
+        hold can ask for the impossible (a block held while another stands on it).
         """
         visited: list[int] = []
 
@@ -136,30 +140,34 @@ class LandmarkDecomposer:
 
         out: list[Subgoal] = []
         walked: list[Step] = []
-        checked = refuted = dry_runs = 0
         capped = stale = False
         base: Subgoal = tuple(g for g in goal if g.holds(state))
         current = bt.mask(state)
-        objects = _objects(goal)
+        est = _Estimates(bt, _objects(goal), lambda at, sg: self._dry_run(bt, at, sg, deadline))
         for target_subgoal in agenda:
-            if over():
-                capped = True
+            if over() or stale:
+                capped |= not stale
                 out.append(tuple(target_subgoal))
                 continue
-            finder = LandmarkFinder(bt, current, objects)
             before = len(walked)
-            out.extend(self._group(finder, target_subgoal, base, over, walked, notes))
+            steps, end = self._group(
+                est.at(current), target_subgoal, base, over, walked, notes, est.advance
+            )
+            out.extend(steps)
             visited.extend(s.target for s in walked[before:])
-            checked, refuted = checked + finder.checked, refuted + finder.refuted
             out.append(tuple(target_subgoal))
             base = tuple(target_subgoal)
-            if target_subgoal is not agenda[-1] and not stale:
-                reached = self._dry_run(bt, current, base, deadline)
-                if reached is None:  # later ones would start from the same stale estimate
-                    notes.append({"subgoal": [str(g) for g in base], "action": "dry run failed"})
-                    stale = True
-                else:
-                    current, dry_runs = reached, dry_runs + 1
+            # No estimate to go on from once a dry run failed (later ones would fail too).
+            moved = (
+                end if end is None or target_subgoal is agenda[-1] else est.advance(end.state, base)
+            )
+            if moved is None:
+                stale = True
+            else:
+                current = moved.state
+        notes.extend(est.notes)
+        if stale:
+            notes.append({"action": "stale", "reason": "later agenda subgoals kept unrefined"})
         if capped:
             notes.append({"action": "capped", "reason": "time or max_facts reached"})
         for step in walked:
@@ -171,9 +179,9 @@ class LandmarkDecomposer:
             "orderings": len(orderings),
             "disjunctive_choices": sum(1 for s in walked if s.chosen),
             "facts_examined": len(visited),
-            "checked": checked,
-            "refuted": refuted,
-            "dry_runs": dry_runs,
+            "checked": sum(f.checked for f in est.finders),
+            "refuted": sum(f.refuted for f in est.finders),
+            "dry_runs": est.dry_runs,
             "landmark_depth": self._depth,
         }
         return out, stats
@@ -186,27 +194,40 @@ class LandmarkDecomposer:
         over: Callable[[], bool],
         walked: list[Step],
         notes: list[dict[str, Any]],
-    ) -> list[Subgoal]:
-        """Return the step subgoals before ``target_subgoal``, one new literal at a time."""
+        advance: Callable[[int, Subgoal], LandmarkFinder | None],
+    ) -> tuple[list[Subgoal], LandmarkFinder | None]:
+        """Return the step subgoals before ``target_subgoal``, one new literal at a time.
+
+        Each literal's steps are found from an estimate of the state after the literals
+        before it (``advance``: a dry run), so that a step is checked against kept literals
+        that really hold there (``_step_subgoal``): from the group's first state, a block
+        about to be stacked on looks free to pick up. Also returns the finder of the last
+        estimate, None when a dry run failed (the rest of the group is then kept as the
+        agenda has it).
+        """
         bt = finder.bt
         new = [lit for lit in target_subgoal if lit not in base and lit.positive]
         new = [lit for lit in new if lit.atom in bt.ids]
-        items: list[tuple[int, Subgoal]] = []
+        out: list[Subgoal] = []
+        seen: set[tuple[int, Subgoal]] = set()
         done: Subgoal = ()
+        at: LandmarkFinder | None = finder
         for lit in new:
-            if over():
+            if over() or at is None:
                 break
             masks: list[int] = []
-            walk_steps(finder, bt.ids[lit.atom], self._depth, 0, over, walked, masks)
-            items.extend((mask, done) for mask in masks)
+            walk_steps(at, bt.ids[lit.atom], self._depth, 0, over, walked, masks)
+            for mask in masks:
+                if (mask, done) not in seen:
+                    seen.add((mask, done))
+                    out.append(_step_subgoal(at, mask, base + done, notes) if mask else base + done)
             done += (lit,)
             if lit is not new[-1]:  # one literal of the agenda's group at a time
-                items.append((0, done))
-        out = []
-        for mask, reached in dict.fromkeys(items):
-            kept = base + reached
-            out.append(_step_subgoal(finder, mask, kept, notes) if mask else kept)
-        return out
+                if (0, done) not in seen:
+                    seen.add((0, done))
+                    out.append(base + done)
+                at = advance(at.state, base + done)
+        return out, at
 
     def _dry_run(
         self, bt: BitsetTask, state: int, subgoal: Subgoal, deadline: float | None
@@ -237,6 +258,35 @@ class LandmarkDecomposer:
             i = index[(step.name, step.args)]
             state = (state & bt.keep[i]) | bt.add[i]
         return state
+
+
+class _Estimates:
+    """The states subgoals are expected to be planned in, each with its landmark finder."""
+
+    def __init__(
+        self,
+        bt: BitsetTask,
+        objects: set[str],
+        dry_run: Callable[[int, Subgoal], int | None],
+    ) -> None:
+        self._bt, self._objects, self._dry_run = bt, objects, dry_run
+        self.finders: list[LandmarkFinder] = []
+        self.notes: list[dict[str, Any]] = []
+        self.dry_runs = 0
+
+    def at(self, estimate: int) -> LandmarkFinder:
+        """Return a finder on ``estimate``."""
+        self.finders.append(LandmarkFinder(self._bt, estimate, self._objects))
+        return self.finders[-1]
+
+    def advance(self, estimate: int, subgoal: Subgoal) -> LandmarkFinder | None:
+        """Dry-run from ``estimate`` to ``subgoal``; return a finder on its end (None: failed)."""
+        reached = self._dry_run(estimate, subgoal)
+        if reached is None:
+            self.notes.append({"subgoal": [str(g) for g in subgoal], "action": "dry run failed"})
+            return None
+        self.dry_runs += 1
+        return self.at(reached)
 
 
 def _objects(goal: Sequence[Literal]) -> set[str]:

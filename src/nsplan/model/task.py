@@ -175,6 +175,16 @@ class Task:
 
     # -- memo shared through the domain -----------------------------------------------
     @property
+    def grounding_memo(self) -> dict[str, Any]:
+        """Return the grounding memo shared by every task of this domain with these objects.
+
+        Sub-problems (``with_problem``) share it with their task, so a layer above may keep
+        there what it derives from ``ground_all()`` (the search's bit numbering), keyed so
+        that a sub-problem with another grounding never reads it.
+        """
+        return self._grounding
+
+    @property
     def _grounding(self) -> dict[str, Any]:
         """Return the grounding memo shared by every task of this domain with these objects."""
         hit: dict[str, Any] | None = self._memo.get("grounding")

@@ -16,40 +16,62 @@ decoded atoms by the model itself. ``exact`` tells which kind a task is, and
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from nsplan.model import Atom, GroundAction, State, Task
     from nsplan.model.formula import Condition
 
-__all__ = ["BitsetTask", "bits", "relaxed_atoms"]
+__all__ = ["BitsetTask", "bits", "closure", "relaxed_atoms"]
 
 #: Per conditional effect: (positive, negative condition masks, formula, add, delete masks).
 _Effect = tuple[int, int, "Condition | None", int, int]
+#: A relaxed derived-predicate rule: (the atoms it needs, the atom it derives).
+_Rule = tuple[frozenset["Atom"], "Atom"]
+
+
+#: Per byte value, the offsets of its set bits.
+_BYTE_BITS = [[j for j in range(8) if b >> j & 1] for b in range(256)]
 
 
 def bits(mask: int) -> list[int]:
-    """Return the set bits of ``mask``, lowest first."""
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
+    """Return the set bits of ``mask``, lowest first.
+
+    A sparse mask is peeled a bit at a time; a dense one (a quarter of its bits set or
+    more) is read a byte at a time, which is faster there because each peel of a long
+    int copies it.
+    """
+    out: list[int] = []
+    if mask.bit_count() * 4 < mask.bit_length():
+        while mask:
+            low = mask & -mask
+            out.append(low.bit_length() - 1)
+            mask ^= low
+        return out
+    extend, table, base = out.extend, _BYTE_BITS, 0
+    for byte in mask.to_bytes((mask.bit_length() + 7) // 8, "little"):
+        if byte:
+            extend([base + j for j in table[byte]])
+        base += 8
     return out
 
 
-class BitsetTask:
-    """A task's ground actions, goal and derived-predicate rules as masks over numbered atoms.
+class _Layout:
+    """What a task's ground actions give the search, shared by its sub-problems.
 
-    ``pre``/``pre_neg``/``add``/``keep`` (the complement of the delete mask) are indexed like
-    ``actions`` (``task.ground_all()``, grounding order); ``ids`` maps an atom to its bit.
+    A sub-problem differs from its task only in init and goal. When its init lies inside
+    the delete-relaxed closure of the task's init (``reach``; always so for a state reached
+    by applying actions) and it keeps the task's static facts, every action reachable from
+    it is among the task's ground actions, so it is searched over those: same atom numbers,
+    and the action masks, the trigger index and what heuristics derive from them
+    (``derived``) are built once. Its own ``ground_all()`` is a subsequence of the task's
+    (both are sorted), so successors come in the same order either way. Atoms first named
+    by a later init or goal are numbered after the others (``extend``).
     """
 
-    def __init__(self, task: Task) -> None:
-        actions = task.ground_all()
-        axioms = task.axioms
-        rules = axioms.relaxed_rules() if axioms is not None else []
+    def __init__(self, task: Task, actions: tuple[GroundAction, ...], rules: list[_Rule]):
         ids: dict[Atom, int] = {}
         for a in sorted(task.init):
             ids.setdefault(a, len(ids))
@@ -67,19 +89,15 @@ class BitsetTask:
         for needed, head in rules:
             for a in (*sorted(needed), head):
                 ids.setdefault(a, len(ids))
-        self.task = task
+        self.actions = actions
+        self.derives = task.axioms is not None
+        self.static_facts = task.static_facts
         self.ids = ids
         self.atoms: tuple[Atom, ...] = tuple(ids)
-        self.actions: tuple[GroundAction, ...] = actions
-        self.conditional = any(act.conditional for act in actions)
         self.pre = [self.mask(act.pre_pos) for act in actions]
         self.pre_neg = [self.mask(act.pre_neg) for act in actions]
         self.add = [self.mask(act.add) for act in actions]
         self.keep = [~self.mask(act.delete) for act in actions]
-        self.goal_pos = self.mask(lit.atom for lit in task.goal if lit.positive)
-        self.goal_neg = self.mask(lit.atom for lit in task.goal if not lit.positive)
-        self.init = self.mask(task.init)
-        #: Derived-predicate rules relaxed (negation ignored): (needed mask, head bit).
         self.rules = [(self.mask(needed), ids[head]) for needed, head in rules]
         self.effects: list[tuple[_Effect, ...]] = [
             tuple(
@@ -94,16 +112,104 @@ class BitsetTask:
             )
             for act in actions
         ]
-        self._conditions = [act.condition for act in actions]
+        self.pre_bits = [tuple(bits(p)) for p in self.pre]
+        self.by_trigger, self.always = _trigger_index(self.pre_bits)
+        self.conditions = [act.condition for act in actions]
+        self.conditional = any(act.conditional for act in actions)
+        self.general = any(c is not None for c in self.conditions)
+        #: Structures a heuristic builds from the masks alone, by name (``FFHeuristic``).
+        self.derived: dict[str, Any] = {}
+        self.reach = closure(self.mask(task.init), self.pre, self.add)
+
+    def covers(self, task: Task) -> bool:
+        """Tell whether every action reachable from ``task``'s init is one of ``actions``."""
+        if task.static_facts != self.static_facts:
+            return False
+        ids, reach = self.ids, self.reach
+        for atom in task.init:
+            bit = ids.get(atom)
+            if bit is None or not reach >> bit & 1:
+                return False
+        return True
+
+    def mask(self, atoms: Iterable[Atom]) -> int:
+        ids = self.ids
+        m = 0
+        for a in atoms:
+            m |= 1 << ids[a]
+        return m
+
+    def extend(self, atoms: Iterable[Atom]) -> _Layout:
+        """Return this layout with ``atoms`` numbered too (itself if it knows them all)."""
+        new = [a for a in atoms if a not in self.ids]
+        if not new:
+            return self
+        out = copy.copy(self)
+        out.ids = dict(self.ids)
+        for a in sorted(set(new)):
+            out.ids[a] = len(out.ids)
+        out.atoms = tuple(out.ids)
+        return out
+
+
+#: Layouts kept per grounding memo (one per distinct grounding that covers no other).
+_LAYOUTS = 4
+
+
+def _layout(task: Task) -> _Layout:
+    """Return a shared layout covering ``task`` (built on first use), knowing its atoms."""
+    kept: list[_Layout] = task.grounding_memo.setdefault("bitset-layouts", [])
+    derives = task.axioms is not None
+    for layout in kept:
+        if layout.derives == derives and layout.covers(task):
+            return layout.extend([*task.init, *(lit.atom for lit in task.goal)])
+    axioms = task.axioms
+    rules = axioms.relaxed_rules() if axioms is not None else []
+    layout = _Layout(task, task.ground_all(), rules)
+    if len(kept) >= _LAYOUTS:
+        kept.pop(0)
+    kept.append(layout)
+    return layout
+
+
+class BitsetTask:
+    """A task's ground actions, goal and derived-predicate rules as masks over numbered atoms.
+
+    ``pre``/``pre_neg``/``add``/``keep`` (the complement of the delete mask) are indexed like
+    ``actions`` (grounding order): ``task.ground_all()``, or for a sub-problem its task's
+    ground actions, which hold every action it can reach; ``ids`` maps an atom to its bit.
+    Everything but the init and goal masks is shared with the task's sub-problems
+    (``_Layout``); ``derived`` is where heuristics keep what they build from the masks.
+    """
+
+    def __init__(self, task: Task) -> None:
+        axioms = task.axioms
+        layout = _layout(task)
+        actions = layout.actions
+        self.task = task
+        self.ids = layout.ids
+        self.atoms = layout.atoms
+        self.actions = actions
+        self.conditional = layout.conditional
+        self.pre, self.pre_neg = layout.pre, layout.pre_neg
+        self.add, self.keep = layout.add, layout.keep
+        self.goal_pos = self.mask(lit.atom for lit in task.goal if lit.positive)
+        self.goal_neg = self.mask(lit.atom for lit in task.goal if not lit.positive)
+        self.init = self.mask(task.init)
+        #: Derived-predicate rules relaxed (negation ignored): (needed mask, head bit).
+        self.rules = layout.rules
+        self.effects = layout.effects
+        self.derived = layout.derived
+        self._conditions = layout.conditions
         self._derives = axioms is not None
-        self._general = any(c is not None for c in self._conditions)
+        self._general = layout.general
         self._goal_full = self._derives or task.goal_condition is not None
         self.exact = not (self._derives or self.conditional or self._general) and (
             task.goal_condition is None
         )
         #: Each action's positive precondition bits, lowest first.
-        self.pre_bits = [tuple(bits(p)) for p in self.pre]
-        self._by_trigger, self._always = _trigger_index(self.pre_bits)
+        self.pre_bits = layout.pre_bits
+        self._by_trigger, self._always = layout.by_trigger, layout.always
 
     def unsupported(self) -> str | None:
         """Name what the masks alone cannot express (None for a mask-exact task)."""
@@ -124,19 +230,7 @@ class BitsetTask:
         Negative preconditions and conditions beyond the masks are ignored, so the closure
         over-approximates what is reachable, as a relaxation should.
         """
-        pending = list(range(len(self.actions)) if allowed is None else allowed)
-        pre, add = self.pre, self.add
-        reached = state
-        while True:
-            new, rest = reached, []
-            for i in pending:
-                if pre[i] & new == pre[i]:
-                    new |= add[i]
-                else:
-                    rest.append(i)
-            if new == reached:
-                return reached
-            reached, pending = new, rest
+        return closure(state, self.pre, self.add, allowed)
 
     def mask(self, atoms: Iterable[Atom]) -> int:
         """Return the bit mask of ``atoms`` (atoms known to this task)."""
@@ -219,6 +313,24 @@ class BitsetTask:
             if bit is not None:
                 full |= 1 << bit
         return full, atoms
+
+
+def closure(
+    state: int, pre: list[int], add: list[int], allowed: Iterable[int] | None = None
+) -> int:
+    """Return the atoms reachable from ``state`` by the actions ``allowed``, ignoring deletes."""
+    pending = list(range(len(pre)) if allowed is None else allowed)
+    reached = state
+    while True:
+        new, rest = reached, []
+        for i in pending:
+            if pre[i] & new == pre[i]:
+                new |= add[i]
+            else:
+                rest.append(i)
+        if new == reached:
+            return reached
+        reached, pending = new, rest
 
 
 def _trigger_index(

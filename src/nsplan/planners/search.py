@@ -11,7 +11,11 @@ list is ordered and when states are evaluated (pyperplan's ``astar_search`` with
   alternating open list, as in LAMA. A successor enters the open lists with its *parent's*
   heuristic value and is evaluated only when popped, so h_FF runs once per expanded state
   rather than once per generated one (successors outnumber expansions ten to one on the
-  sub-problems of a decomposed task, what the pipeline uses it for).
+  sub-problems of a decomposed task, what the pipeline uses it for). Each new best h_FF
+  *boosts* the helpful list: the next ``boost`` (1000) picks take it while it holds
+  entries, as Fast Downward's lazy search does in lama-first. Measured on Barman-new n = 10
+  (30 problems, seed 2026), boosting made the goal agenda's plans a quarter shorter
+  (median 138 steps against 180.5) in the same time, and its probes stopped timing out.
 - ``weighted(w)``: eager weighted A* (``f = g + w * h_FF``, ties by lower h), reopening a
   state reached more cheaply: slower than greedy search, with shorter plans.
 
@@ -68,7 +72,8 @@ class Ordering:
 
     ``lazy`` evaluates a state when it is popped (its parent's h as its key), else when it is
     generated; ``preferred`` alternates with a second list of helpful-action successors;
-    ``reopen`` expands a state again when it is reached more cheaply.
+    ``reopen`` expands a state again when it is reached more cheaply; ``boost`` is how many
+    picks in a row the preferred list gets after each new best heuristic value.
     """
 
     g_weight: float
@@ -76,6 +81,7 @@ class Ordering:
     lazy: bool = False
     preferred: bool = False
     reopen: bool = False
+    boost: int = 0
 
     @property
     def informed(self) -> bool:
@@ -84,7 +90,7 @@ class Ordering:
 
 
 BREADTH_FIRST = Ordering(1.0, 0.0)
-GREEDY = Ordering(0.0, 1.0, lazy=True, preferred=True)
+GREEDY = Ordering(0.0, 1.0, lazy=True, preferred=True, boost=1000)
 
 
 def weighted(weight: float) -> Ordering:
@@ -125,6 +131,8 @@ class _Loop:
         self.closed: set[int] = set()
         self.tie = itertools.count()  # first in, first out among equal keys: reproducible
         self.expanded = self.generated = self.evaluated = 0
+        self.best = _INF
+        self.boost = 0
 
     def evaluate(self, state: int) -> tuple[float, tuple[int, ...]]:
         if self.heuristic is None:
@@ -140,6 +148,7 @@ class _Loop:
             h, helpful = self.evaluate(bt.init)
             if h == _INF:
                 return Status.UNSOLVABLE, None, "the goal is unreachable even ignoring deletes"
+            self.best = h
             found = self.expand(bt.init, h, helpful)
             turn = 0
             while found is None and (self.main or self.preferred):
@@ -148,6 +157,9 @@ class _Loop:
                 if max_states is not None and len(self.parent) > max_states:
                     return Status.OUT_OF_MEMORY, None, f"state limit of {max_states} reached"
                 turn ^= 1
+                if self.boost > 0 and self.preferred:
+                    self.boost -= 1
+                    turn = 1
                 use_preferred = (turn and self.preferred) or not self.main
                 entry = heapq.heappop(self.preferred if use_preferred else self.main)
                 found = self.pop(entry)
@@ -174,6 +186,9 @@ class _Loop:
             h, helpful = self.evaluate(state)
             if h == _INF:
                 return None
+            if h < self.best:
+                self.best = h
+                self.boost += self.order.boost
             return self.expand(state, h, helpful)
         if self.order.reopen:
             if state in self.closed:
@@ -340,7 +355,11 @@ class WeightedAStar(_BestFirstPlanner):
     ) -> None:
         if not weight >= 1.0:
             raise ConfigError(f"search weight must be >= 1, got {weight}")
-        config = "gbfs(h=ff,preferred=helpful)" if weight == _INF else f"wastar(w={weight:g},h=ff)"
+        config = (
+            "gbfs(h=ff,preferred=helpful,boost=1000)"
+            if weight == _INF
+            else f"wastar(w={weight:g},h=ff)"
+        )
         super().__init__(
             weighted(weight), max_states=max_states, clock=clock, exact_only=True, config=config
         )
