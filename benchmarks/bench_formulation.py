@@ -19,6 +19,9 @@ result. Model answers are cached in ``--cache`` so an interrupted run resumes fo
 
     python benchmarks/bench_formulation.py --per 1 --ns 2 --repair 1
     python benchmarks/bench_formulation.py --oracle --per 3 --ns 2 3
+    python benchmarks/bench_formulation.py --heldout --per 3 --ns 2 4 6 --stages formulation
+
+``--heldout`` picks problems by content instead of by seed (see ``_problems``).
 """
 
 from __future__ import annotations
@@ -94,11 +97,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if not args.oracle:
         base = CachedModel(make_model(args.llm), LLMCache(args.cache))
     rows: dict[str, dict[str, Any]] = {}
+    exclude = _trained() if args.heldout else frozenset[str]()
     for domain in args.domains:
         dom = get_domain(domain)
         for n in args.ns:
-            for index in range(args.per):
-                p = dom.generate(n=n, seed=args.seed, index=index)
+            for seed, index in _problems(args, domain, n, exclude):
+                p = dom.generate(n=n, seed=seed, index=index)
                 truth = parse_task(dom.domain_pddl, p.problem_pddl)
                 for constrain in (True, False):
                     mode = "grammar" if constrain else "free"
@@ -163,6 +167,37 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return rows
 
 
+def _trained() -> frozenset[str]:
+    """Return the hashes of every problem and sub-problem a shipped adapter trained on."""
+    from nsplan.policy.heldout import all_shipped_training_hashes
+
+    problems, contents = all_shipped_training_hashes()
+    return problems | contents
+
+
+def _problems(
+    args: argparse.Namespace, domain: str, n: int, exclude: frozenset[str]
+) -> list[tuple[int, int]]:
+    """Return the (seed, index) pairs to run: ``--per`` of ``--seed``, or held out by content.
+
+    ``--heldout``: the first ``--per`` seed-0 problems of distinct content that no shipped
+    adapter trained on (``nsplan.policy.heldout.distinct_heldout``); how many there were is
+    printed, since a small size may have fewer.
+    """
+    if not args.heldout:
+        return [(args.seed, index) for index in range(args.per)]
+    from nsplan.policy.heldout import EVAL_SEED, distinct_heldout
+
+    picked = distinct_heldout(domain, n, args.per, exclude)
+    print(
+        f"{domain} n={n}: {len(picked)} distinct held-out problem(s) "
+        f"(indices {[i for i, _ in picked]}, hashes {[h for _, h in picked]})",
+        file=sys.stderr,
+        flush=True,
+    )
+    return [(EVAL_SEED, index) for index, _ in picked]
+
+
 def _grounds(task: Any, steps: Sequence[str]) -> bool:
     from nsplan.model import Plan
 
@@ -198,6 +233,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--ns", nargs="+", type=int, default=[2, 3])
     ap.add_argument("--per", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--heldout",
+        action="store_true",
+        help="seed-0 problems of distinct content no shipped adapter trained on (not --seed)",
+    )
     ap.add_argument("--repair", type=int, default=2)
     ap.add_argument("--stages", nargs="+", default=["formulation", "cot"])
     ap.add_argument("--cot-examples", type=int, default=1)

@@ -22,7 +22,9 @@ Two levels, both with the embedded SmolLM2 and Fast Downward nowhere in the loop
   decomposer alone (``decompose``: its answer usable, with more than one subgoal).
 
 Configurations: ``base-none`` (adapter off, no grammar), ``base-grammar`` (adapter off, plan
-grammar), ``tuned`` (the shipped adapter, plan grammar), ``tuned-none`` (adapter, no grammar).
+grammar), ``tuned`` (the shipped adapter, plan grammar), ``tuned-none`` (adapter, no grammar),
+``v1`` and ``v2`` (each adapter by name, plan grammar) and ``v2-applicable`` (v2 with
+``constrain=applicable``: each line sampled among the applicable actions, beyond the paper).
 Results are JSON lines appended to ``--out`` (a rerun skips what is there); ``--summary``
 prints the Markdown tables the README shows (``policy_summary.py``).
 
@@ -50,6 +52,8 @@ CONFIGS = {
     "tuned-none": ("embedded", "none"),
     "v1": ("embedded?adapter=smollm2-plan-v1", "grammar"),
     "v2": ("embedded?adapter=smollm2-plan-v2", "grammar"),
+    # beyond the paper: every sampled line restricted to the actions applicable so far
+    "v2-applicable": ("embedded?adapter=smollm2-plan-v2", "applicable"),
 }
 METHODS = {
     "agenda": "mcts:decomposer=agenda,fallback=none",
@@ -117,23 +121,6 @@ def _trained_subs(args: argparse.Namespace, domain: str, n: int) -> frozenset[st
     from nsplan.policy.heldout import shipped_training_subproblem_hashes
 
     return shipped_training_subproblem_hashes(domain, n) | args.trained_contents
-
-
-def _shipped_trained() -> tuple[frozenset[str], frozenset[str]]:
-    """Return what every shipped adapter trained on: problem hashes and (sub-)problem contents.
-
-    v1 by its recipe (its sub-problems per size, in ``_trained_subs``), the others by their
-    ``trained.json.gz``; one union, so every configuration runs on the same problems.
-    """
-    from nsplan.llm.adapter import shipped_adapter_dir, shipped_adapters
-    from nsplan.policy.heldout import adapter_training_hashes, shipped_training_hashes
-
-    problems, contents = shipped_training_hashes(), frozenset[str]()
-    for name in shipped_adapters():
-        trained = adapter_training_hashes(shipped_adapter_dir(name))
-        if trained is not None:
-            problems, contents = problems | trained[0], contents | trained[1]
-    return problems, contents
 
 
 def _model(config: str, threads: int) -> Any:
@@ -318,7 +305,9 @@ def main(argv: list[str]) -> int:
     args.sizes = parse_n_range(args.sizes, "--sizes")
     args.methods = args.methods.split(",")
     args.mcts_extra = f",{args.mcts}" if args.mcts else ""
-    args.trained, args.trained_contents = _shipped_trained()
+    from nsplan.policy.heldout import all_shipped_training_hashes
+
+    args.trained, args.trained_contents = all_shipped_training_hashes()
     for config in args.configs.split(","):
         (run_sub if args.level == "sub" else run_problem)(args, config)
     print(summary([args.out]))

@@ -43,6 +43,7 @@ __all__ = [
     "evaluation_problem_hashes",
     "TRAINED_FILE",
     "adapter_training_hashes",
+    "all_shipped_training_hashes",
     "examples_training_hashes",
     "write_training_record",
     "shipped_training_items",
@@ -288,3 +289,20 @@ def adapter_training_hashes(folder: Path) -> tuple[frozenset[str], frozenset[str
         raise ConfigError(f"{path} does not match its adapter's manifest")
     record = json.loads(gzip.decompress(path.read_bytes()))
     return frozenset(record["problems"]), frozenset(record["contents"])
+
+
+def all_shipped_training_hashes() -> tuple[frozenset[str], frozenset[str]]:
+    """Return what every shipped adapter trained on: problem hashes and (sub-)problem contents.
+
+    v1 by its recipe (its problems here; its sub-problems per size come from
+    ``shipped_training_subproblem_hashes``), the others by their ``trained.json.gz``: one
+    union, so every configuration of an evaluation runs on the same held-out problems.
+    """
+    from nsplan.llm.adapter import shipped_adapter_dir, shipped_adapters
+
+    problems, contents = shipped_training_hashes(), frozenset[str]()
+    for name in shipped_adapters():
+        trained = adapter_training_hashes(shipped_adapter_dir(name))
+        if trained is not None:
+            problems, contents = problems | trained[0], contents | trained[1]
+    return problems, contents
