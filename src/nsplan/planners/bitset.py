@@ -133,11 +133,7 @@ class _Layout:
         return True
 
     def mask(self, atoms: Iterable[Atom]) -> int:
-        ids = self.ids
-        m = 0
-        for a in atoms:
-            m |= 1 << ids[a]
-        return m
+        return _mask(self.ids, atoms)
 
     def extend(self, atoms: Iterable[Atom]) -> _Layout:
         """Return this layout with ``atoms`` numbered too (itself if it knows them all)."""
@@ -234,11 +230,7 @@ class BitsetTask:
 
     def mask(self, atoms: Iterable[Atom]) -> int:
         """Return the bit mask of ``atoms`` (atoms known to this task)."""
-        ids = self.ids
-        m = 0
-        for a in atoms:
-            m |= 1 << ids[a]
-        return m
+        return _mask(self.ids, atoms)
 
     def decode(self, state: int) -> State:
         """Return the atoms of ``state`` as the model's frozenset state."""
@@ -313,6 +305,13 @@ class BitsetTask:
             if bit is not None:
                 full |= 1 << bit
         return full, atoms
+
+
+def _mask(ids: dict[Atom, int], atoms: Iterable[Atom]) -> int:
+    m = 0
+    for a in atoms:
+        m |= 1 << ids[a]
+    return m
 
 
 def closure(
