@@ -210,6 +210,23 @@ def test_policy_export_without_a_checkpoint_is_refused(tmp_path: Path) -> None:
     assert not (tmp_path / "adapter.gguf").exists()
 
 
+def test_policy_export_reads_the_examples_before_writing_anything(tmp_path: Path) -> None:
+    # Before, a garbage --examples file was read only after the checkpoint had been
+    # re-exported into DIR (here the missing safetensors file failed first, unnamed).
+    (tmp_path / "checkpoint").mkdir()
+    state = {"config": {"alpha": 16}, "tokens": 10, "step": 1, "loss": 1.0}
+    (tmp_path / "checkpoint" / "state.json").write_text(json.dumps(state))
+    garbage = tmp_path / "garbage.jsonl"
+    garbage.write_bytes(b"\xff\xfe\x00garbage")
+    cmd = [sys.executable, "-m", "nsplan", "policy", "export", str(tmp_path)]
+    done = subprocess.run(
+        [*cmd, "--examples", str(garbage)], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 2 and "cannot read" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint", "garbage.jsonl"]
+
+
 def test_policy_commands_name_bad_input(tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.jsonl"
     garbage.write_bytes(b"\xff\xfe\x00garbage")

@@ -283,6 +283,7 @@ def test_an_adapter_folder_records_what_it_trained_on_and_a_changed_record_is_re
         TRAINED_FILE,
         adapter_training_hashes,
         examples_training_hashes,
+        training_record,
         write_training_record,
     )
 
@@ -292,7 +293,7 @@ def test_an_adapter_folder_records_what_it_trained_on_and_a_changed_record_is_re
     examples = tmp_path / "examples.jsonl"
     write_examples(examples, made.examples)
     assert adapter_training_hashes(tmp_path) is None  # no record: nothing is claimed
-    sha = write_training_record(tmp_path, examples)
+    sha = write_training_record(tmp_path, training_record(examples))
     (tmp_path / "manifest.json").write_text(json.dumps({"trained_sha256": sha}))
     assert adapter_training_hashes(tmp_path) == examples_training_hashes(examples)
     (tmp_path / TRAINED_FILE).write_bytes(b"\x1f\x8b tampered")

@@ -46,14 +46,18 @@ def _head_counts() -> tuple[int, int]:
 def write_adapter(
     out: Path, config: dict[str, Any], examples: Path | None, result: dict[str, Any]
 ) -> dict[str, Any]:
-    """Export ``out/checkpoint`` to ``out/adapter.gguf`` and write ``out/manifest.json``."""
+    """Export ``out/checkpoint`` to ``out/adapter.gguf`` and write ``out/manifest.json``.
+
+    ``examples`` is read first, so an unreadable file is refused before anything is written.
+    """
     from safetensors.torch import load_file
 
     from nsplan.llm.embedded import find_embedded_model
     from nsplan.policy.data import POLICY_PROMPT
     from nsplan.policy.export import export_gguf_lora
-    from nsplan.policy.heldout import write_training_record
+    from nsplan.policy.heldout import training_record, write_training_record
 
+    record = None if examples is None else training_record(examples)
     state = load_file(str(out / "checkpoint" / "adapter_model.safetensors"))
     n_head, n_head_kv = _head_counts()
     target = export_gguf_lora(
@@ -67,9 +71,9 @@ def write_adapter(
         "train": config,
         "result": result,
     }
-    if examples is not None:
+    if examples is not None and record is not None:
         manifest["examples_sha256"] = file_sha256(examples)
-        manifest["trained_sha256"] = write_training_record(out, examples)
+        manifest["trained_sha256"] = write_training_record(out, record)
     previous = _previous_result(out / "manifest.json", result)
     if previous is not None:  # a re-export keeps what the training run said about itself
         manifest["result"] = previous

@@ -45,6 +45,7 @@ __all__ = [
     "adapter_training_hashes",
     "all_shipped_training_hashes",
     "examples_training_hashes",
+    "training_record",
     "write_training_record",
     "shipped_training_items",
     "shipped_training_hashes",
@@ -247,22 +248,31 @@ def examples_training_hashes(
     return _problem_hashes(items), contents
 
 
-def write_training_record(folder: Path, examples: Path) -> str:
-    """Write ``folder/TRAINED_FILE``: what ``examples`` trains on (gzip JSON); its SHA-256.
+def training_record(examples: Path) -> bytes:
+    """Return ``TRAINED_FILE``'s bytes for ``examples``: what it trains on, as gzip JSON.
 
-    An evaluation holds these out (``adapter_training_hashes``) without the examples file,
-    which is too large to ship; the adapter's manifest records this file's hash.
+    Reads the whole examples file, so a file that cannot be read is refused here
+    (``ConfigError``), before an export has written anything.
     """
     import gzip
     import json
 
-    from nsplan.llm.adapter import file_sha256
-
     problems, contents = examples_training_hashes(examples)
     record = {"problems": sorted(problems), "contents": sorted(contents)}
+    return gzip.compress(json.dumps(record, sort_keys=True).encode(), mtime=0)
+
+
+def write_training_record(folder: Path, record: bytes) -> str:
+    """Write ``folder/TRAINED_FILE`` (``training_record``'s bytes); return its SHA-256.
+
+    An evaluation holds these out (``adapter_training_hashes``) without the examples file,
+    which is too large to ship; the adapter's manifest records this file's hash.
+    """
+    from nsplan.llm.adapter import file_sha256
+
     path = folder / TRAINED_FILE
     tmp = path.with_name(path.name + ".part")
-    tmp.write_bytes(gzip.compress(json.dumps(record, sort_keys=True).encode(), mtime=0))
+    tmp.write_bytes(record)
     tmp.replace(path)
     return file_sha256(path)
 
