@@ -253,6 +253,13 @@ def test_a_tiny_v2_run_exports_an_adapter_that_is_served_v2(tmp_path: Path) -> N
     assert make_model("embedded?threads=1").identity.plan_prompt == V2  # the shipped default
     v1 = make_model("embedded?adapter=smollm2-plan-v1&threads=1")
     assert v1.identity.plan_prompt == "plan_policy_v1"
+    # A re-export keeps what the training run recorded of itself (its time, its command).
+    cmd = [sys.executable, "-m", "nsplan", "policy", "export", str(run)]
+    again = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert again.returncode == 0, again.stderr
+    kept = json.loads((run / "manifest.json").read_text())
+    assert kept["result"] == manifest["result"] and "wall_time_s" in kept["result"]
+    assert kept["sha256"] == manifest["sha256"]
 
 
 def test_an_examples_file_names_every_problem_and_suffix_it_trains_on(tmp_path: Path) -> None:

@@ -323,6 +323,7 @@ def run_export(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             "steps": record["step"],
             "loss": round(record["loss"], 4),
         },
+        reexport=True,
     )
     print(json.dumps(manifest, indent=1, sort_keys=True), file=out)
     return ExitCode.OK

@@ -19,14 +19,20 @@ from nsplan.llm.adapter import file_sha256
 __all__ = ["write_adapter"]
 
 
-def _previous_result(manifest: Path, result: dict[str, Any]) -> dict[str, Any] | None:
-    """Return the result an earlier export of the same checkpoint recorded, if there is one."""
+def _recorded_result(manifest: Path, result: dict[str, Any]) -> dict[str, Any] | None:
+    """Return the result an earlier manifest recorded for this checkpoint, if there is one.
+
+    The same checkpoint is the same training steps and tokens; the training run's own
+    result (its wall time, its command) says more than a re-export can read back.
+    """
     try:
         old = json.loads(manifest.read_text("utf-8"))["result"]
     except (OSError, ValueError, KeyError, TypeError):
         return None
+    if not isinstance(old, dict):
+        return None
     same = old.get("steps") == result.get("steps") and old.get("tokens") == result.get("tokens")
-    return dict(old) if same and len(old) > len(result) else None
+    return dict(old) if same else None
 
 
 def _head_counts() -> tuple[int, int]:
@@ -44,11 +50,18 @@ def _head_counts() -> tuple[int, int]:
 
 
 def write_adapter(
-    out: Path, config: dict[str, Any], examples: Path | None, result: dict[str, Any]
+    out: Path,
+    config: dict[str, Any],
+    examples: Path | None,
+    result: dict[str, Any],
+    *,
+    reexport: bool = False,
 ) -> dict[str, Any]:
     """Export ``out/checkpoint`` to ``out/adapter.gguf`` and write ``out/manifest.json``.
 
     ``examples`` is read first, so an unreadable file is refused before anything is written.
+    ``reexport`` (``nsplan policy export``) keeps the result the training run recorded for
+    the same checkpoint, where ``result`` is only what the checkpoint holds.
     """
     from safetensors.torch import load_file
 
@@ -74,8 +87,8 @@ def write_adapter(
     if examples is not None and record is not None:
         manifest["examples_sha256"] = file_sha256(examples)
         manifest["trained_sha256"] = write_training_record(out, record)
-    previous = _previous_result(out / "manifest.json", result)
-    if previous is not None:  # a re-export keeps what the training run said about itself
+    previous = _recorded_result(out / "manifest.json", result) if reexport else None
+    if previous is not None:
         manifest["result"] = previous
     tmp = out / "manifest.json.part"
     tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n", "utf-8")
