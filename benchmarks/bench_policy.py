@@ -54,6 +54,8 @@ CONFIGS = {
     "v2": ("embedded?adapter=smollm2-plan-v2", "grammar"),
     # beyond the paper: every sampled line restricted to the actions applicable so far
     "v2-applicable": ("embedded?adapter=smollm2-plan-v2", "applicable"),
+    # and no end of the plan before its subgoal holds
+    "v2-to-goal": ("embedded?adapter=smollm2-plan-v2", "applicable-to-goal"),
 }
 METHODS = {
     "agenda": "mcts:decomposer=agenda,fallback=none",

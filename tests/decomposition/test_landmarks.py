@@ -162,3 +162,19 @@ def test_steps_inside_one_agenda_group_are_checked_against_the_literals_before_t
         assert not held & under, [str(g) for g in subgoal]
     result = make_method("symbolic:decomposer=landmarks").solve(task, Budget(60))
     assert result.plan is not None and validate(task, result.plan).valid, result.message
+
+
+def test_a_ball_is_picked_up_before_its_robot_moves_to_the_drop_room() -> None:
+    """Of a drop's two facts, the pick comes first: from the drop room it would need the robot
+    to leave again. Before, the cheaper-first tie-break sent robot1 to room3 first."""
+    dom = get_domain("gripper-new")
+    task = parse_task(dom.domain_pddl, dom.generate(2, 0, 0).problem_pddl)
+    assert str(task.goal[0]) == "(at ball1 room3)" and Literal(atom("at", "ball1", "room4")).holds(
+        task.init
+    )
+    decomposition = LandmarkDecomposer().decompose(task, task.init, task.goal, Budget(30))
+    subgoals = [{str(g) for g in sg} for sg in decomposition.subgoals]
+    carry = next(i for i, sg in enumerate(subgoals) if "(carry left1 ball1)" in sg)
+    moved = next(i for i, sg in enumerate(subgoals) if "(at-robot robot1 room3)" in sg)
+    assert carry < moved
+    _follow(task, decomposition.subgoals)

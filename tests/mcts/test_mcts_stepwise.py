@@ -257,3 +257,50 @@ def test_the_methods_pass_constrain_applicable_to_the_planner(method: str) -> No
         r.grammar.startswith(('root ::= "(" (', 'root ::= ("\\n" "(" ('))  # type: ignore[union-attr]
         for r in plans
     )
+
+
+def _one_line_then_end(offered: list[str], lines: list[str], rng: random.Random) -> str | None:
+    return None if lines else offered[0]
+
+
+def test_applicable_to_goal_offers_no_end_before_the_subgoal_holds() -> None:
+    """`applicable` lets a model stop after one line; `applicable-to-goal` makes it go on."""
+    sub, _ = _sub("gripper-new", 2, 3)
+    stops = GrammarModel(_one_line_then_end)
+    result = _planner(stops, max_lines=5).solve(sub, Budget(time_s=60))
+    assert result.details["stepwise"]["ends"]["end-marker"] == 3
+    goes_on = GrammarModel(_one_line_then_end)
+    result = _planner(goes_on, constrain="applicable-to-goal", max_lines=5).solve(
+        sub, Budget(time_s=60)
+    )
+    ends = result.details["stepwise"]["ends"]
+    assert ends["end-marker"] == 0 and sum(ends.values()) == 3
+    later = [r for r in goes_on.requests if r.messages[-1].role == "assistant"]
+    assert later and all(r.grammar and r.grammar.startswith('root ::= "\\n"') for r in later)
+    assert result.details["constrain"] == "applicable-to-goal"
+    actions = sub.ground_all()
+    assert step_grammar(actions, first=False).startswith('root ::= ("\\n"')
+    assert step_grammar(actions, first=False, may_end=False).endswith(') ")"\n')
+
+
+def test_applicable_to_goal_caps_later_samples_at_twice_the_first_goal() -> None:
+    """After a sample reaches the subgoal in k lines, the round's later ones stop at 2k + 2."""
+    sub, witness = _sub("blocksworld-new", 3, 2)
+    started = [0]
+
+    def first_follows(offered: list[str], lines: list[str], rng: random.Random) -> str | None:
+        if not lines:
+            started[0] += 1
+        return witness[len(lines)] if started[0] == 1 else rng.choice(offered)  # then wander
+
+    model = GrammarModel(first_follows)
+    planner = _planner(model, constrain="applicable-to-goal", max_lines=40, temperature=0.7)
+    result = planner.solve(sub, Budget(time_s=60))
+    cap = 2 * len(witness) + 2
+    per_sample: dict[int, int] = {}
+    for req in model.requests:
+        per_sample[req.first_sample] = per_sample.get(req.first_sample, 0) + 1
+    assert per_sample[0] == len(witness)
+    assert all(calls <= cap for calls in per_sample.values())
+    assert result.details["stepwise"]["ends"]["step-cap"] >= 1
+    assert result.solved and [str(s) for s in result.plan.steps] == witness  # type: ignore[union-attr]

@@ -79,9 +79,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     g.add_argument("--temperature", type=float)
     g.add_argument(
         "--constrain",
-        choices=("grammar", "grammar-first", "applicable", "none"),
+        choices=("grammar", "grammar-first", "applicable", "applicable-to-goal", "none"),
         help="decoding constraint: the plan grammar (default), applicable actions line by line "
-        "(one model call per step), or none (the paper's free sampling)",
+        "(one model call per step; -to-goal: no end before the subgoal holds), or none "
+        "(the paper's free sampling)",
     )
     g.add_argument("--resample-rounds", type=int)
     g.add_argument("--fallback", choices=("symbolic", "none"))

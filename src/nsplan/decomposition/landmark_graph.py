@@ -31,6 +31,8 @@ from nsplan.planners.bitset import BitsetTask, bits
 __all__ = ["LandmarkFinder", "Step"]
 
 _INF = float("inf")
+#: Steps of at most this many facts have their facts' pairwise orders compared.
+_MAX_PAIRED = 4
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,6 +69,7 @@ class LandmarkFinder:
         self._closures: dict[int, int] = {}
         self._steps: dict[int, Step] = {}
         self._undoes: dict[tuple[int, int], bool] = {}
+        self._kept_costs: dict[int, dict[int, float]] = {}
         self._cost = _h_add(bt, state)
         #: Candidates checked, and those the check refuted (should stay 0: first achievers
         #: are exact on the relaxation, the check guards the reasoning).
@@ -106,6 +109,42 @@ class LandmarkFinder:
         for i in first:
             out &= (bt.pre[i] | bt.add[i]) & bt.keep[i]
         return out & ~(1 << fact) if first else 0
+
+    def cost_keeping(self, fact: int, kept: int) -> float:
+        """Return ``fact``'s h_add cost once ``kept`` holds, using no action that deletes it.
+
+        The price of reaching ``fact`` second: with a robot kept in the drop room, a pick
+        elsewhere must be done by another robot. One h_add per ``kept``, cached.
+        """
+        costs = self._kept_costs.get(kept)
+        if costs is None:
+            bit = 1 << kept
+            keep = self.bt.keep
+            allowed = [i for i in range(len(keep)) if keep[i] & bit]
+            costs = _h_add(self.bt, self._after(kept), allowed)
+            self._kept_costs[kept] = costs
+        return costs.get(fact, _INF)
+
+    def _after(self, fact: int) -> int:
+        """Return the state once ``fact`` is added by its cheapest first achievers.
+
+        What they all delete is gone (the robot has left the room it was in); the rest of
+        the state stays, as in the relaxation.
+        """
+        pre, keep, cost = self.bt.pre, self.bt.keep, self._cost
+
+        def price(i: int) -> float:
+            return sum(cost.get(b, _INF) for b in bits(pre[i]))
+
+        first = self.first_achievers(fact)
+        if not first:
+            return self.state | 1 << fact
+        best = min(price(i) for i in first)
+        kept = 0
+        for i in first:
+            if price(i) == best:
+                kept |= keep[i]
+        return (self.state & kept) | 1 << fact
 
     def undoes(self, fact: int, kept: int) -> bool:
         """Tell whether reaching ``fact`` seems to need ``kept`` undone first.
@@ -187,15 +226,20 @@ class LandmarkFinder:
         return sum(1 << b for b in bits(pre[best] & ~state) if atoms[b][0] in preds)
 
 
-def _h_add(bt: BitsetTask, state: int) -> dict[int, float]:
-    """Return each reachable fact's h_add cost from ``state`` (unit action costs)."""
+def _h_add(bt: BitsetTask, state: int, allowed: list[int] | None = None) -> dict[int, float]:
+    """Return each reachable fact's h_add cost from ``state`` (unit action costs).
+
+    ``allowed``: the indices of the actions that may be used (default: all).
+    """
     cost: dict[int, float] = dict.fromkeys(bits(state), 0.0)
     pre_bits = bt.pre_bits
-    add_bits = [bits(a) for a in bt.add]
+    actions = range(len(pre_bits)) if allowed is None else allowed
+    add_bits = {i: bits(bt.add[i]) for i in actions}
     changed = True
     while changed:
         changed = False
-        for i, needed in enumerate(pre_bits):
+        for i in actions:
+            needed = pre_bits[i]
             total = 1.0
             for b in needed:
                 c = cost.get(b)
@@ -245,17 +289,32 @@ def walk_steps(
 
 
 def _sibling_order(finder: LandmarkFinder, mask: int) -> list[int]:
-    """Order the facts of one step: side effects of another last, then costlier first.
+    """Order the facts of one step: side effects of another last, then cheaper together first.
 
     A fact that holds after any first achiever of another comes free after it (shaking
-    makes the shaker both shaken and holding the cocktail); ties go to the fact with fewer
-    first achievers (the more specific), then to the lower bit.
+    makes the shaker both shaken and holding the cocktail). Of two facts ``f`` and ``g``,
+    ``f`` goes first when reaching ``f`` and then ``g`` without undoing ``f`` is cheaper
+    (h_add, ``cost_keeping``) than the other way round: a gripper picks the ball up before
+    its robot moves to the drop room, since from there the pick would need the robot to
+    leave again. The fact ordered before more others goes first; ties go to the costlier
+    fact, then to the one with fewer first achievers (the more specific), then the lower bit.
     """
     facts = bits(mask)
     effects = {f: finder.side_effects(f) for f in facts}
+    side = {f: any(effects[g] >> f & 1 for g in facts if g != f) for f in facts}
+    wins = dict.fromkeys(facts, 0)
+    if len(facts) <= _MAX_PAIRED:
+        for f in facts:
+            for g in facts:
+                if f < g and not side[f] and not side[g]:
+                    f_first = finder.cost(f) + finder.cost_keeping(g, f)
+                    g_first = finder.cost(g) + finder.cost_keeping(f, g)
+                    if f_first < g_first:
+                        wins[f] += 1
+                    elif g_first < f_first:
+                        wins[g] += 1
 
-    def key(f: int) -> tuple[bool, float, int, int]:
-        side = any(effects[g] >> f & 1 for g in facts if g != f)
-        return (side, -finder.cost(f), len(finder.first_achievers(f)), f)
+    def key(f: int) -> tuple[bool, int, float, int, int]:
+        return (side[f], -wins[f], -finder.cost(f), len(finder.first_achievers(f)), f)
 
     return sorted(facts, key=key)

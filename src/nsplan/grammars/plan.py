@@ -121,7 +121,7 @@ def action_text(action: GroundAction) -> str:
     return "(" + " ".join((action.name, *action.args)) + ")"
 
 
-def step_grammar(actions: Sequence[GroundAction], *, first: bool) -> str:
+def step_grammar(actions: Sequence[GroundAction], *, first: bool, may_end: bool = True) -> str:
     """Return a GBNF grammar for one plan line: one of ``actions`` (sorted), or the end.
 
     For ``constrain="applicable"`` (``nsplan.mcts.stepwise``): the caller passes the actions
@@ -129,10 +129,14 @@ def step_grammar(actions: Sequence[GroundAction], *, first: bool) -> str:
     The first line is just the action; a later line continues an assistant turn that ends
     with the previous action, so it starts with its newline, and it is optional: a model may
     end its turn instead (the empty continuation is the end marker), as it may after any
-    action under ``plan_grammar``. Raises ``ConfigError`` without an action to offer.
+    action under ``plan_grammar``; ``may_end=False`` takes that choice away (the plan goes
+    on until its subgoal holds: ``constrain="applicable-to-goal"``). Raises ``ConfigError``
+    without an action to offer.
     """
     if not actions:
         raise ConfigError("a step grammar needs at least one action to offer")
     texts = sorted({action_text(a)[1:-1] for a in actions})
     line = f'"(" ({_alternatives(texts)}) ")"'
-    return f"root ::= {line}\n" if first else f'root ::= ("\\n" {line})?\n'
+    if first:
+        return f"root ::= {line}\n"
+    return f'root ::= ("\\n" {line})?\n' if may_end else f'root ::= "\\n" {line}\n'

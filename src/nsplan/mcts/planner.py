@@ -48,6 +48,7 @@ from nsplan.mcts.render import write_tree
 from nsplan.mcts.rounds import RoundsConfig, RoundsOutcome, run_rounds, task_digest
 from nsplan.mcts.sampling import PROMPT_VERSION, PlanExample, adapter_prompt
 from nsplan.mcts.search import SearchOutcome
+from nsplan.mcts.stepwise import STEPWISE_MODES
 from nsplan.model import Plan, PlanStep, Task, validate
 from nsplan.planners.base import Budget, Planner, PlanResult, Status, UsageMark
 
@@ -65,8 +66,9 @@ DEFAULT_TEMPERATURE = 0.0
 #: What ``constrain`` may be: the plan grammar, the plan grammar whose first line must be
 #: applicable in s_i (an extension beyond the paper, see ``nsplan.grammars.plan``), every
 #: line sampled alone under the actions applicable in its state (``applicable``, beyond the
-#: paper too, see ``nsplan.mcts.stepwise``), or none.
-CONSTRAIN_MODES = ("grammar", "grammar-first", "applicable", "none")
+#: paper too, see ``nsplan.mcts.stepwise``; ``applicable-to-goal``: with no end before the
+#: subgoal holds), or none.
+CONSTRAIN_MODES = ("grammar", "grammar-first", *STEPWISE_MODES, "none")
 #: The share of a sub-problem's time the model stages may use when a symbolic planner follows
 #: (the planner's own fallback, or the next planner of an ``auto`` chain). Half: a symbolic
 #: planner solves these sub-problems in well under a second when it can at all, but a model

@@ -20,7 +20,7 @@ from nsplan.errors import LLMError
 from nsplan.llm import Deadline, Fallback, LanguageModel, LLMRequest
 from nsplan.mcts.sampling import PlanExample, SampledPlan, parse_samples, plan_prompt
 from nsplan.mcts.search import SearchResult, mcts_search
-from nsplan.mcts.stepwise import StepRequest, StepTally, sample_stepwise
+from nsplan.mcts.stepwise import STEPWISE_MODES, StepRequest, StepTally, sample_stepwise
 from nsplan.mcts.tree import DropReason, StateTree, build_tree
 from nsplan.model import Task, atom_str
 
@@ -157,7 +157,7 @@ def _sample(
 ) -> tuple[SampledPlan, ...]:
     """Sample one round's ``ns`` plans, in one request or line by line (``applicable``)."""
     request = _request(task, config, rnd, notes, grammar, deadline)
-    if config.constrain == "applicable":
+    if config.constrain in STEPWISE_MODES:
         tally = out.steps = out.steps or StepTally()
         spec = StepRequest(
             request.messages,
@@ -167,10 +167,11 @@ def _sample(
             config.max_steps,
             config.max_tokens,
             deadline,
+            may_end=config.constrain == "applicable",
         )
         plans = sample_stepwise(model, task, spec, rnd * config.ns, tally)
         if tally.grammar_dropped:
-            out.constrain = "applicable-dropped"
+            out.constrain = f"{config.constrain}-dropped"
         if not tally.logprobs:
             out.weights = "frequency"
         return plans

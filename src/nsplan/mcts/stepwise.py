@@ -15,7 +15,9 @@ applicable by construction; the tree still checks each one (``nsplan.mcts.tree``
   llama.cpp returns the prefill in the reply's text; it is stripped here (a backend that
   returns only the continuation is read the same way).
 - A sample ends when its subgoal holds, when the model ends its turn instead of writing a
-  line (the empty continuation is the end marker; the first line cannot be empty), when no
+  line (the empty continuation is the end marker; the first line cannot be empty, and under
+  ``constrain="applicable-to-goal"`` no line can: the sample goes on, and once a sample of
+  the round has reached the subgoal in ``k`` lines the later ones stop at ``2k + 2``), when no
   action applies, at ``max_steps`` lines, when its completion tokens reach ``max_tokens``
   (the one-shot mode's per-sample limit) or at the deadline. ``StepTally.ends`` counts them.
 - An action's weight is the summed log-probability of the tokens spelling its ``(...)``
@@ -49,7 +51,11 @@ from nsplan.llm import (
 from nsplan.mcts.sampling import ACTION_GROUP, SampledPlan, SampledStep
 from nsplan.model import GroundAction, PlanStep, State, Task
 
-__all__ = ["END_REASONS", "StepTally", "sample_stepwise"]
+__all__ = ["END_REASONS", "STEPWISE_MODES", "StepTally", "sample_stepwise"]
+
+#: The ``constrain`` modes sampled here: ``applicable`` lets the model end its plan after any
+#: line, ``applicable-to-goal`` only once the subgoal holds (both beyond the paper).
+STEPWISE_MODES = ("applicable", "applicable-to-goal")
 
 #: Why a step-wise sample ended (the keys of ``StepTally.ends``).
 END_REASONS = ("goal", "end-marker", "dead-end", "step-cap", "token-cap", "deadline", "off-grammar")
@@ -118,6 +124,8 @@ class StepRequest:
     max_steps: int
     max_tokens: int
     deadline: Deadline | None
+    #: False (``applicable-to-goal``): no end marker before the subgoal holds.
+    may_end: bool = True
 
 
 def _step_seed(seed: int, step: int) -> int:
@@ -142,7 +150,7 @@ def _ask(
         temperature=spec.temperature,
         seed=_step_seed(spec.seed, len(lines)),
         max_tokens=longest + 4,  # every token spells at least one character (ASCII actions)
-        grammar=step_grammar(offered, first=not lines),
+        grammar=step_grammar(offered, first=not lines, may_end=spec.may_end),
         deadline=spec.deadline,
     )
     completion = model.complete(request)
@@ -175,6 +183,7 @@ def _one_sample(
     index: int,
     memo: dict[tuple[str, ...], _Step] | None,
     tally: StepTally,
+    max_steps: int,
 ) -> SampledPlan:
     """Draw sample ``index`` line by line from ``task.init``; every line is applicable."""
     state: State = task.init
@@ -182,7 +191,7 @@ def _one_sample(
     steps: list[SampledStep] = []
     used = 0
     end, finish = "step-cap", FinishReason.LENGTH
-    while len(lines) < spec.max_steps:
+    while len(lines) < max_steps:
         offered = sorted((a for a in task.ground_all() if a.applicable(state)), key=str)
         if task.is_goal(state) or not offered:
             end, finish = ("goal" if task.is_goal(state) else "dead-end"), FinishReason.STOP
@@ -233,7 +242,13 @@ def sample_stepwise(
     of the share of these samples that propose the action, as one-shot sampling does.
     """
     memo: dict[tuple[str, ...], _Step] | None = {} if spec.temperature == 0.0 else None
-    plans = [_one_sample(model, task, spec, first_index + i, memo, tally) for i in range(spec.n)]
+    plans: list[SampledPlan] = []
+    cap = spec.max_steps
+    for i in range(spec.n):
+        before = tally.ends["goal"]
+        plans.append(_one_sample(model, task, spec, first_index + i, memo, tally, cap))
+        if not spec.may_end and tally.ends["goal"] > before:
+            cap = min(cap, 2 * len(plans[-1].steps) + 2)
     if tally.logprobs:
         return tuple(plans)
     counts = Counter(t for p in plans for t in {s.text for s in p.steps})

@@ -105,11 +105,13 @@ def _common(*, max_depth: int, eliminate: bool, rescue: bool, backtracks: int) -
 _COMMON = _common(max_depth=2, eliminate=True, rescue=True, backtracks=3)
 #: The paper's MCTS LLM planner: no re-split, the joined plan as the sub-plans made it.
 _COMMON_PAPER = _common(max_depth=0, eliminate=False, rescue=False, backtracks=0)
+#: ``nsplan.mcts.CONSTRAIN_MODES``, named here without importing the planner.
+CONSTRAIN_CHOICES = ("grammar", "grammar-first", "applicable", "applicable-to-goal", "none")
 _MCTS: dict[str, Param] = {
     "ns": Param(int, 5, low=1, high=1000),
     "iterations": Param(int, 1000, low=1, high=100_000_000),
     "temperature": Param(float, 0.0, low=0.0, high=10.0),
-    "constrain": Param(str, "grammar", ("grammar", "grammar-first", "applicable", "none")),
+    "constrain": Param(str, "grammar", CONSTRAIN_CHOICES),
     "resample_rounds": Param(int, 0, low=0, high=100),
     "fallback": Param(str, "none", ("symbolic", "none")),
     "tree_dir": Param(str, None),
