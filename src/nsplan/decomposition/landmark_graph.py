@@ -70,6 +70,7 @@ class LandmarkFinder:
         self._steps: dict[int, Step] = {}
         self._undoes: dict[tuple[int, int], bool] = {}
         self._kept_costs: dict[int, dict[int, float]] = {}
+        self._keepers: dict[int, list[int]] = {}
         self._cost = _h_add(bt, state)
         #: Candidates checked, and those the check refuted (should stay 0: first achievers
         #: are exact on the relaxation, the check guards the reasoning).
@@ -118,12 +119,18 @@ class LandmarkFinder:
         """
         costs = self._kept_costs.get(kept)
         if costs is None:
-            bit = 1 << kept
-            keep = self.bt.keep
-            allowed = [i for i in range(len(keep)) if keep[i] & bit]
-            costs = _h_add(self.bt, self._after(kept), allowed)
+            costs = _h_add(self.bt, self._after(kept), self._keeping(kept))
             self._kept_costs[kept] = costs
         return costs.get(fact, _INF)
+
+    def _keeping(self, fact: int) -> list[int]:
+        """Return the actions that do not delete ``fact`` (cached)."""
+        found = self._keepers.get(fact)
+        if found is None:
+            bit = 1 << fact
+            keep = self.bt.keep
+            found = self._keepers[fact] = [i for i in range(len(keep)) if keep[i] & bit]
+        return found
 
     def _after(self, fact: int) -> int:
         """Return the state once ``fact`` is added by its cheapest first achievers.
@@ -132,17 +139,14 @@ class LandmarkFinder:
         the state stays, as in the relaxation.
         """
         pre, keep, cost = self.bt.pre, self.bt.keep, self._cost
-
-        def price(i: int) -> float:
-            return sum(cost.get(b, _INF) for b in bits(pre[i]))
-
         first = self.first_achievers(fact)
         if not first:
             return self.state | 1 << fact
-        best = min(price(i) for i in first)
+        price = {i: sum(cost.get(b, _INF) for b in bits(pre[i])) for i in first}
+        best = min(price.values())
         kept = 0
         for i in first:
-            if price(i) == best:
+            if price[i] == best:
                 kept |= keep[i]
         return (self.state & kept) | 1 << fact
 
@@ -156,11 +160,8 @@ class LandmarkFinder:
         key = (fact, kept)
         found = self._undoes.get(key)
         if found is None:
-            bit = 1 << kept
-            keep = self.bt.keep
-            allowed = [i for i in range(len(keep)) if keep[i] & bit]
-            start = (self.state | bit) & ~(1 << fact)
-            found = not self.bt.relaxed_closure(start, allowed) >> fact & 1
+            start = (self.state | 1 << kept) & ~(1 << fact)
+            found = not self.bt.relaxed_closure(start, self._keeping(kept)) >> fact & 1
             self._undoes[key] = found
         return found
 

@@ -142,17 +142,15 @@ class LandmarkDecomposer:
         walked: list[Step] = []
         capped = stale = False
         base: Subgoal = tuple(g for g in goal if g.holds(state))
-        current = bt.mask(state)
         est = _Estimates(bt, _objects(goal), lambda at, sg: self._dry_run(bt, at, sg, deadline))
+        finder = est.at(bt.mask(state))
         for target_subgoal in agenda:
             if over() or stale:
                 capped |= not stale
                 out.append(tuple(target_subgoal))
                 continue
             before = len(walked)
-            steps, end = self._group(
-                est.at(current), target_subgoal, base, over, walked, notes, est.advance
-            )
+            steps, end = self._group(finder, target_subgoal, base, over, walked, notes, est.advance)
             out.extend(steps)
             visited.extend(s.target for s in walked[before:])
             out.append(tuple(target_subgoal))
@@ -164,7 +162,7 @@ class LandmarkDecomposer:
             if moved is None:
                 stale = True
             else:
-                current = moved.state
+                finder = moved  # the dry run's finder: its h_add is computed once
         notes.extend(est.notes)
         if stale:
             notes.append({"action": "stale", "reason": "later agenda subgoals kept unrefined"})
